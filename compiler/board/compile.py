@@ -54,11 +54,16 @@ def _stack_limits(limits: list[JointLimits]) -> JointLimits:
     )
 
 
-_IK_CRAFT = IKOptions()
-_IK_SLIDE = IKOptions(stream_pull=1.0)
+_LIMIT_MARGIN_RAD = 1e-3
+"""How far inside its position limits a board plan's IK keeps each joint [rad]: the
+timed curve through a stream pressed against a limit may bulge past its samples by
+about 1e-4 rad, which the default margin does not leave room for."""
+
+_IK_CRAFT = IKOptions(limit_margin_rad=_LIMIT_MARGIN_RAD)
+_IK_SLIDE = IKOptions(stream_pull=1.0, limit_margin_rad=_LIMIT_MARGIN_RAD)
 """IK of MOTORCYCLE plans: the long two-arm slides use the redundancy at every sample
 to keep away from the joint limits (a wrist that turns with the cable runs into them
-otherwise). CRAFT plans use the default options."""
+otherwise). CRAFT plans use the default options but for the margin."""
 
 _SEARCHES: tuple[tuple[int, int], ...] = ((3, 6), (3, 40), (8, 104))
 """How an open gripper's transit is searched, ``(ways, random seeds)`` per yaw and round,
@@ -80,6 +85,11 @@ _JOINT_STEP_RAD = 0.005
 _GIVE_UP = (45, 0.5)
 """A transit's search drops a seed still this far off (position [m] + rotation [rad])
 after this many IK iterations: seeds that converge are within it by then."""
+
+_STALL = (11, 5, 0.9)
+"""A transit's search drops a seed whose error, from the 12th IK iteration on, fell by
+less than a tenth over the last five: on the example boards this halves the search's
+iterations and loses about one converging seed in ten (the search takes more seeds)."""
 
 _VERTICAL_STEP_M = 0.005
 """Spacing of the samples of a straight rise or descent of a transit [m]."""
@@ -208,7 +218,7 @@ def _via_high(
                 continue
             rise = np.vstack([np.asarray(q0, dtype=float)[None], rise])
         T_down = _vertical(cell, p[-1], q_pt[-1], z_s, float(p[-1, 2]))
-        q_hi, ok, _ = solve_pose(arm, T_down[0], q_end, data=data, max_iterations=80)
+        q_hi, ok, _ = solve_pose(arm, T_down[0], q_end, ik, data=data, max_iterations=80)
         if not ok:
             continue
         try:
@@ -337,7 +347,9 @@ def _transit_ways(
     data = arm.new_data()
     for k in range(len(fixed) + seeds):
         seed = fixed[k] if k < len(fixed) else rng.uniform(lo, hi)
-        q_end, ok, _ = solve_pose(arm, T[-1], seed, data=data, max_iterations=80, give_up=_GIVE_UP)
+        q_end, ok, _ = solve_pose(
+            arm, T[-1], seed, ik, data, max_iterations=80, give_up=_GIVE_UP, stall=_STALL
+        )
         if ok and all(np.abs(q_end - e).max() > 0.3 for e in ends):
             ends.append(q_end)
             _remember_branch(arm, q_end)

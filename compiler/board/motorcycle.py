@@ -54,6 +54,7 @@ board, g_2 instead matches g_1's x at a constant y offset, the paper's fallback.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -961,23 +962,49 @@ def _segment_clear(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: float) -> boo
 def _edge_free(
     grid: GridSpec, c: np.ndarray, r: float, moves: Sequence[tuple[int, int]]
 ) -> list[list[bool]]:
-    """For each move, a flat (N,) list: the edge from each node along it is clear."""
+    """For each move, a flat (N,) list: the edge from each node along it is clear.
+
+    An edge is clear when no keep-out blocks it and it stays on the grid; each
+    obstacle's blocked edges are computed once (:func:`_blocked_by`), since the
+    searches of one route share most obstacles.
+    """
+    free = _on_grid(grid, tuple(moves)).copy()
+    for centre in c:
+        free &= ~_blocked_by(grid, float(centre[0]), float(centre[1]), r, tuple(moves))
+    return [row.tolist() for row in free]
+
+
+@functools.lru_cache(maxsize=64)
+def _on_grid(grid: GridSpec, moves: tuple[tuple[int, int], ...]) -> np.ndarray:
+    """(moves, N): the edge from each node along each move ends on the grid."""
+    nx, ny = grid.shape
+    out = np.zeros((len(moves), nx, ny), dtype=bool)
+    for m, (di, dj) in enumerate(moves):
+        out[m, max(0, -di) : nx - max(0, di), max(0, -dj) : ny - max(0, dj)] = True
+    flat = out.reshape(len(moves), -1)
+    flat.setflags(write=False)
+    return flat
+
+
+@functools.lru_cache(maxsize=512)
+def _blocked_by(
+    grid: GridSpec, cx: float, cy: float, r: float, moves: tuple[tuple[int, int], ...]
+) -> np.ndarray:
+    """(moves, N): the edge from each node along each move comes nearer ``(cx, cy)`` than r."""
     nx, ny = grid.shape
     nodes = grid.nodes_xy()  # (nx, ny, 2)
-    out = []
-    for di, dj in moves:
-        ok = np.zeros((nx, ny), dtype=bool)
+    centre = np.array([[cx, cy]])
+    out = np.zeros((len(moves), nx, ny), dtype=bool)
+    for m, (di, dj) in enumerate(moves):
         i0, i1 = max(0, -di), nx - max(0, di)
         j0, j1 = max(0, -dj), ny - max(0, dj)
         if i0 < i1 and j0 < j1:
             a = nodes[i0:i1, j0:j1]
             b = nodes[i0 + di : i1 + di, j0 + dj : j1 + dj]
-            clear = np.ones(a.shape[:2], dtype=bool)
-            if len(c):
-                clear = np.all(_segment_distance(a, b, c) >= r, axis=-1)
-            ok[i0:i1, j0:j1] = clear
-        out.append(ok.reshape(-1).tolist())
-    return out
+            out[m, i0:i1, j0:j1] = _segment_distance(a, b, centre)[..., 0] < r
+    flat = out.reshape(len(moves), -1)
+    flat.setflags(write=False)
+    return flat
 
 
 def _encloses(loop: np.ndarray, c: np.ndarray) -> bool:

@@ -98,6 +98,7 @@ def solve_pose(
     max_iterations: int | None = None,
     first_pull: float = 0.0,
     give_up: tuple[int, float] | None = None,
+    stall: tuple[int, int, float] | None = None,
 ) -> tuple[np.ndarray, bool, float]:
     """Solve one tool pose from a seed.
 
@@ -114,6 +115,10 @@ def solve_pose(
         give_up: ``(iteration, error)``: stop at that iteration when the error
             (position [m] + rotation [rad]) is still above that; a search over many
             seeds uses it to drop seeds stuck against the limits early.
+        stall: ``(iteration, window, ratio)``: from that iteration on, stop when the
+            error is still above ``ratio`` times what it was ``window`` iterations
+            before (a seed that has stalled, most often against a joint limit); such
+            a search spends most of its iterations on seeds that never converge.
 
     Returns:
         (q [rad] shape (n,), converged, final error = position [m] + rotation [rad]).
@@ -132,6 +137,7 @@ def solve_pose(
     damping = _damping(options.damping)
     K: np.ndarray | None = None  # damped pseudo-inverse J^T (J J^T + lambda I)^-1, (n, 6)
     n_it = options.max_iterations if max_iterations is None else max_iterations
+    history: list[float] = []  # the error at each iteration (only with ``stall``)
     # (the loop runs on small arrays: plain floats and in-place operations where they
     # save numpy's per-call overhead)
     for it in range(n_it):
@@ -149,6 +155,10 @@ def solve_pose(
         err_norm = math.sqrt(e_p2) + math.sqrt(e_r2)
         if give_up is not None and it == give_up[0] and err_norm > give_up[1]:
             break
+        if stall is not None:
+            history.append(err_norm)
+            if it >= stall[0] and err_norm > stall[2] * history[it - stall[1]]:
+                break
         far = err_norm > 1e-4
         if K is None or far:
             if K is not None:

@@ -144,9 +144,9 @@ def test_a_search_goes_on_where_it_stopped_and_spends_only_its_random_seeds():
             yield item
 
     search = counted()
-    first = board_compile._more_ways(search, 2, 5)
+    first = board_compile._more_ways(search, 2, 12)
     assert 1 <= len(first) <= 2
-    assert sum(tries) <= 5
+    assert sum(tries) <= 12
     more = board_compile._more_ways(search, 50, 100)  # the rest: 20 random seeds at most
     assert sum(tries) == 20
     ends = [w.end for w in first + more]

@@ -160,6 +160,26 @@ def test_a_search_gives_up_on_a_stuck_seed_only():
     assert err == solve_pose(ARM, T, stuck, max_iterations=3)[2]
 
 
+def test_a_search_drops_a_stalled_seed_where_its_error_stops_falling():
+    # stall (iteration, window, ratio): from that iteration on, a seed whose error fell
+    # by less than 1 - ratio over the window stops there; a converging seed is untouched
+    T = ARM.fk(ARM.q_home)
+    T[:3, 3] += [0.05, 0.10, -0.10]
+    near = solve_pose(ARM, T, ARM.q_home)
+    np.testing.assert_array_equal(solve_pose(ARM, T, ARM.q_home, stall=(11, 5, 0.9))[0], near[0])
+    far = T.copy()
+    far[:3, 3] += [2.0, 0.0, 0.0]  # out of reach: the error stops falling
+    errors = [solve_pose(ARM, far, ARM.q_home, max_iterations=m)[2] for m in range(1, 41)]
+    stops = [
+        it for it in range(11, 40) if errors[it] > 0.9 * errors[it - 5]
+    ]  # errors[it]: the error seen at iteration it
+    assert stops, "the unreachable pose's error should stall"
+    q, ok, err = solve_pose(ARM, far, ARM.q_home, max_iterations=80, stall=(11, 5, 0.9))
+    assert not ok
+    assert err == errors[stops[0]]
+    np.testing.assert_array_equal(q, solve_pose(ARM, far, ARM.q_home, max_iterations=stops[0])[0])
+
+
 def test_unreachable_pose_is_named():
     p = np.array([[0.2, 0.2, 0.06], [1.5, 0.2, 0.06]])
     T = tool_poses(CELL, p, np.stack([yaw_quat(0.0)] * 2))
