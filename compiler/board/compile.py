@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,8 +36,12 @@ from compiler.kinematics import (
 )
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.ik import UnreachableError
+from compiler.kinematics.timing import PathTimingError, TimedStream, time_parameterize_batch
 from compiler.program import Program, Segments, current_versions
 from compiler.trajectories import Keys, interpolate, yaw_quat
+
+if TYPE_CHECKING:
+    from compiler.pipeline import MotionParams
 
 __all__ = ["build_board_plan", "compile_board_job"]
 
@@ -622,6 +628,76 @@ def compile_board_job(
     raise failure
 
 
+@dataclass
+class _Motion:
+    """A timed step of a board program, before its timing: what :func:`_timed` needs."""
+
+    n_step: int
+    step: Step
+    moving: tuple[str, ...]
+    q_path: np.ndarray  # the moving arms' joints side by side (N, sum n) [rad]
+    limits: JointLimits
+    tolerance: float
+    caps: list[tuple[ArmModel, float]]  # per moving arm: its model and top tool speed
+    holding: bool
+    planned: dict[str, np.ndarray]  # per moving arm: its planned tool path
+    resting: dict[str, tuple[np.ndarray, np.ndarray]]  # per arm: joints, tool position
+    fingers: dict[str, float]
+
+
+@dataclass
+class _Grip:
+    """A gripper step of a board program: the arms rest while the fingers move."""
+
+    step: Step
+    ticks: int
+    q: dict[str, np.ndarray]
+    p: dict[str, np.ndarray]
+    g: dict[str, np.ndarray]
+
+
+def _timed(
+    motions: list[_Motion], params: MotionParams
+) -> dict[int, tuple[TimedStream, np.ndarray | None]]:
+    """Each motion's stream and path speed cap, keyed by ``id(motion)``.
+
+    Motions of the same arms at the same pace are timed in one batch
+    (:func:`time_parameterize_batch`), without the per-call work repeated for every
+    short step.
+
+    Raises:
+        PlanError: a step cannot be timed (named).
+    """
+    from compiler.pipeline import path_speed_cap
+
+    groups: dict[tuple[tuple[str, ...], bool], list[_Motion]] = {}
+    for motion in motions:
+        groups.setdefault((motion.moving, motion.holding), []).append(motion)
+    out: dict[int, tuple[TimedStream, np.ndarray | None]] = {}
+    for (_, holding), group in groups.items():
+        caps = [path_speed_cap(m.q_path, m.caps) for m in group]
+        try:
+            streams = time_parameterize_batch(
+                [m.q_path for m in group],
+                group[0].limits,
+                params.rate_hz,
+                margin=params.planned_margin(holding),
+                tolerances=[m.tolerance for m in group],
+                speed_caps=caps,
+            )
+        except PathTimingError as exc:
+            bad = group[exc.index].step if 0 <= exc.index < len(group) else group[0].step
+            n_step = group[exc.index].n_step if 0 <= exc.index < len(group) else group[0].n_step
+            raise PlanError(f"step {n_step} ({bad.kind}): time parameterization: {exc}") from exc
+        except ValueError as exc:
+            raise PlanError(
+                f"step {group[0].n_step} ({group[0].step.kind}): time parameterization: {exc}"
+            ) from exc
+        for motion, stream, cap in zip(group, streams, caps, strict=True):
+            out[id(motion)] = (stream, cap)
+    return out
+
+
 def _compile_plan(
     job: BoardJob,
     cell: cells.Cell,
@@ -634,13 +710,7 @@ def _compile_plan(
     _SAMPLES.clear()
     _BRANCHES.clear()
     ik = _IK_SLIDE if plan.planner == "motorcycle" else _IK_CRAFT
-    from compiler.pipeline import (
-        arm_limits,
-        corner_tolerance,
-        motion_params,
-        plan_at,
-        timed_within_speed,
-    )
+    from compiler.pipeline import arm_limits, corner_tolerance, motion_params, plan_at
 
     params = motion_params(cell)
     rate = params.rate_hz
@@ -661,6 +731,7 @@ def _compile_plan(
     p_cur = {a: arms[a].fk(q_cur[a])[:3, 3] for a in ARMS}  # planned tool position [m], base
     planned: dict[str, np.ndarray] = {}
     segments: list[tuple[str, str, int, int, int]] = []
+    events: list[_Motion | _Grip] = []
     tick = 0
     for n_step, step in enumerate(plan.steps):
         if step.moves:
@@ -753,56 +824,82 @@ def _compile_plan(
             )
             caps = [(arms[a], params.top_speed(fingers[a] < stroke)) for a in moving]
             holding = any(fingers[a] < stroke for a in moving)
-            try:
-                stream, speed_cap = timed_within_speed(
-                    q_path, lim, params, caps, tolerance=tolerance, holding=holding
-                )
-            except ValueError as exc:
-                raise PlanError(
-                    f"step {n_step} ({step.kind}): time parameterization: {exc}"
-                ) from exc
-            # (a step planned to cable_margin of the limits is measured against these)
-            pace = params.planned_margin(holding) / params.margin
-            found.append((q_path, lim.scaled(pace), stream.duration_s, tolerance, speed_cap))
-            m = len(stream.t)
-            col = 0
-            for a in ARMS:
-                if a in samples:
-                    nq = arms[a].n
-                    chunks_q[a].append(stream.q[:, col : col + nq])
-                    col += nq
-                    q_cur[a] = stream.q[-1, col - nq : col].copy()
-                    chunks_p[a].append(plan_at(planned[a], stream.s))
-                    p_cur[a] = planned[a][-1]
-                else:
-                    chunks_q[a].append(np.tile(q_cur[a], (m, 1)))
-                    chunks_p[a].append(np.tile(p_cur[a], (m, 1)))
-                chunks_g[a].append(np.full(m, fingers[a]))
-            segments.append(
-                (
-                    step.kind,
-                    next(iter(step.moves)) if len(step.moves) == 1 else "",
-                    step.fixture,
-                    tick,
-                    tick + m - 1,
+            # timed later, with every step of the plan in a few batches: the stream
+            # rests at its path's end, so the next step starts from there
+            events.append(
+                _Motion(
+                    n_step=n_step,
+                    step=step,
+                    moving=tuple(moving),
+                    q_path=q_path,
+                    limits=lim,
+                    tolerance=tolerance,
+                    caps=caps,
+                    holding=holding,
+                    planned={a: planned[a] for a in moving},
+                    resting={a: (q_cur[a].copy(), p_cur[a].copy()) for a in ARMS},
+                    fingers=dict(fingers),
                 )
             )
-            tick += m
+            col = 0
+            for a in moving:
+                q_cur[a] = q_path[-1, col : col + arms[a].n].copy()
+                col += arms[a].n
+                p_cur[a] = planned[a][-1]
         if step.grip:
             m = max(2, int(np.ceil((stroke - closed) / speed * rate)) + 1)
+            grip = _Grip(step=step, ticks=m, q={}, p={}, g={})
             for a in ARMS:
-                chunks_q[a].append(np.tile(q_cur[a], (m, 1)))
-                chunks_p[a].append(np.tile(p_cur[a], (m, 1)))
+                grip.q[a] = np.tile(q_cur[a], (m, 1))
+                grip.p[a] = np.tile(p_cur[a], (m, 1))
                 target = {"close": closed, "open": stroke}.get(step.grip.get(a, ""), fingers[a])
-                ramp = fingers[a] + (target - fingers[a]) * np.minimum(
+                grip.g[a] = fingers[a] + (target - fingers[a]) * np.minimum(
                     1.0, np.arange(1, m + 1) / (m - 1)
                 )
-                chunks_g[a].append(ramp)
                 fingers[a] = target
-            arm_name = next(iter(step.grip)) if len(step.grip) == 1 else ""
-            kind = "grasp" if "close" in step.grip.values() else "release"
-            segments.append((kind, arm_name, step.fixture, tick, tick + m - 1))
+            events.append(grip)
+    streams = _timed([e for e in events if isinstance(e, _Motion)], params)
+    for event in events:
+        if isinstance(event, _Grip):
+            m = event.ticks
+            for a in ARMS:
+                chunks_q[a].append(event.q[a])
+                chunks_p[a].append(event.p[a])
+                chunks_g[a].append(event.g[a])
+            arm_name = next(iter(event.step.grip)) if len(event.step.grip) == 1 else ""
+            kind = "grasp" if "close" in event.step.grip.values() else "release"
+            segments.append((kind, arm_name, event.step.fixture, tick, tick + m - 1))
             tick += m
+            continue
+        stream, speed_cap = streams[id(event)]
+        # (a step planned to cable_margin of the limits is measured against these)
+        pace = params.planned_margin(event.holding) / params.margin
+        found.append(
+            (event.q_path, event.limits.scaled(pace), stream.duration_s, event.tolerance, speed_cap)
+        )
+        m = len(stream.t)
+        col = 0
+        for a in ARMS:
+            if a in event.moving:
+                nq = arms[a].n
+                chunks_q[a].append(stream.q[:, col : col + nq])
+                col += nq
+                chunks_p[a].append(plan_at(event.planned[a], stream.s))
+            else:
+                chunks_q[a].append(np.tile(event.resting[a][0], (m, 1)))
+                chunks_p[a].append(np.tile(event.resting[a][1], (m, 1)))
+            chunks_g[a].append(np.full(m, event.fingers[a]))
+        step = event.step
+        segments.append(
+            (
+                step.kind,
+                next(iter(step.moves)) if len(step.moves) == 1 else "",
+                step.fixture,
+                tick,
+                tick + m - 1,
+            )
+        )
+        tick += m
     if motions is not None:
         motions.extend(found)
     q = {a: np.vstack(chunks_q[a]) for a in ARMS}

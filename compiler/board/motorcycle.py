@@ -464,7 +464,7 @@ def astar(
     nx, ny = grid.shape
     n_nodes = nx * ny
     nodes = grid.nodes_xy().reshape(-1, 2)  # (N, 2)
-    xy = [(float(x), float(y)) for x, y in nodes]
+    xy = nodes.tolist()  # plain floats for the search loop
     pitch = grid.pitch
     moves = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)]
     free = _edge_free(grid, c, r, moves)  # one flat bool list (N,) per move

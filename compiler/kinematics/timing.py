@@ -69,6 +69,7 @@ __all__ = [
     "HOLD_TICKS",
     "MAX_SAG_RAD",
     "PATH_TOLERANCE_RAD",
+    "PathTimingError",
     "Profile",
     "SmoothPath",
     "SpeedProblem",
@@ -78,6 +79,7 @@ __all__ = [
     "smooth_path",
     "solve_problem",
     "time_parameterize",
+    "time_parameterize_batch",
     "toppra_duration",
 ]
 
@@ -495,7 +497,9 @@ def smooth_path(
 
 
 def _smooth_paths(
-    pieces: Sequence[np.ndarray], tolerance: float, first_index: Sequence[int]
+    pieces: Sequence[np.ndarray],
+    tolerance: float | Sequence[float],
+    first_index: Sequence[int],
 ) -> list[SmoothPath]:
     """:func:`smooth_path` of several sample arrays at once (one array for all knots).
 
@@ -503,10 +507,13 @@ def _smooth_paths(
     only looks at its own piece's neighbours, the control points of all pieces are
     one block-diagonal banded system and the narrowing runs until no piece needs
     more, so each path is exactly as :func:`smooth_path` makes it alone.
+    ``tolerance``: one for all pieces, or one per piece.
     """
-    if not (math.isfinite(tolerance) and tolerance > 0.0):
-        raise ValueError(f"tolerance: must be finite and > 0, got {tolerance!r}")
     S = len(pieces)
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=float), (S,))
+    for value in tol:
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"tolerance: must be finite and > 0, got {float(value)!r}")
     q = np.concatenate(pieces) if S > 1 else pieces[0]
     N = np.array([p.shape[0] for p in pieces])
     head = np.concatenate(([0], np.cumsum(N)[:-1]))  # first sample of each piece
@@ -556,6 +563,7 @@ def _smooth_paths(
             first = np.concatenate(([0], np.cumsum(counts)[:-1]))
             last = first + counts - 1
     K = pts.shape[0]
+    tol_k = tol[owner]  # each knot's piece's tolerance
     inner = np.ones(K, dtype=bool)  # the interior knots of each piece
     inner[first] = inner[last] = False
     d = pts[1:] - pts[:-1]  # interval k joins knots k and k + 1 (not across pieces)
@@ -579,13 +587,13 @@ def _smooth_paths(
     hk[1:-1] = np.minimum(h[:-1], h[1:])
     hk[~inner] = 0.0
     sag = np.minimum(_SMOOTH_ALLOWANCE * turn * hk, MAX_SAG_RAD)
-    per_knot = np.where(smooth, np.maximum(tolerance, sag), tolerance)
+    per_knot = np.where(smooth, np.maximum(tol_k, sag), tol_k)
     # an end segment sags like its inner neighbour when that one turns smoothly: the
     # curve leaves the end sample along the spline, not along the first chord
     two = counts > 2
     ends_in = np.concatenate((first[two] + 1, last[two] - 1))
     ends_out = np.concatenate((first[two], last[two]))
-    per_knot[ends_out] = np.where(smooth[ends_in], per_knot[ends_in], tolerance)
+    per_knot[ends_out] = np.where(smooth[ends_in], per_knot[ends_in], tol_k[ends_out])
     allowance = np.minimum(per_knot[:-1], per_knot[1:])
     # arc length from each piece's start
     sigma = np.empty(K)
@@ -603,7 +611,7 @@ def _smooth_paths(
         width[before_last[three]] = np.minimum(width[before_last[three]], 0.5 * h[last[three] - 1])
         corner = i[~smooth[i]]
         width[corner] = np.minimum(
-            width[corner], tolerance / (_LATTICE_SUM * np.maximum(turn[corner], 1e-300))
+            width[corner], tol_k[corner] / (_LATTICE_SUM * np.maximum(turn[corner], 1e-300))
         )
         width[turn == 0.0] = 0.0
     interval_owner = owner[:-1]
@@ -1712,56 +1720,155 @@ def time_parameterize(
             curve that leaves the position limits between samples (a sample on a
             limit where the path turns back).
     """
+    return time_parameterize_batch(
+        [q_path],
+        limits,
+        rate_hz,
+        stops=[stops],
+        margin=margin,
+        tolerances=[tolerance],
+        speed_caps=[speed_cap],
+    )[0]
+
+
+class PathTimingError(ValueError):
+    """A path of :func:`time_parameterize_batch` cannot be timed; ``index`` names it."""
+
+    def __init__(self, index: int, message: str) -> None:
+        super().__init__(message)
+        self.index = index
+
+
+def time_parameterize_batch(
+    q_paths: Sequence[np.ndarray],
+    limits: JointLimits,
+    rate_hz: float,
+    *,
+    stops: Sequence[Sequence[int]] | None = None,
+    margin: float = 0.95,
+    tolerances: Sequence[float] | None = None,
+    speed_caps: Sequence[np.ndarray | None] | None = None,
+) -> list[TimedStream]:
+    """:func:`time_parameterize` of several paths of one arm (or arms) at once.
+
+    The segments of all paths are smoothed, planned, sampled and checked together
+    (one set of array operations for all), which saves most of the per-call work on
+    many short paths, such as the steps of a board plan. Each path is planned as
+    :func:`time_parameterize` plans it alone, and every stream passes the same check;
+    the shared grid's arc-length offsets change round-off, which can move one of the
+    planner's local slow-downs, so a stream may come out a few ticks longer or shorter
+    than alone (on the board examples: within 0.12 s either way, most to the tick).
+
+    Args:
+        q_paths: the paths, each (N_i, n) with the same n.
+        limits: as for :func:`time_parameterize`, for every path.
+        rate_hz: likewise.
+        stops: per path, as for :func:`time_parameterize`; ``None``: none.
+        margin: as for :func:`time_parameterize`, for every path.
+        tolerances: per path; ``None``: PATH_TOLERANCE_RAD for each.
+        speed_caps: per path (an entry may be ``None``); ``None``: no caps.
+
+    Raises:
+        PathTimingError: a path cannot be timed (``index`` names it; the message is
+            :func:`time_parameterize`'s).
+        ValueError: a rate or margin out of range, an unset limit.
+    """
     _check_settings(limits, rate_hz, margin)
-    q = _as_path(q_path, limits)
-    bounds = _segments(stops, q.shape[0])
+    count = len(q_paths)
+    stops = [()] * count if stops is None else stops
+    tolerances = [PATH_TOLERANCE_RAD] * count if tolerances is None else tolerances
+    speed_caps = [None] * count if speed_caps is None else speed_caps
     hold = HOLD_TICKS
-    qs: list[np.ndarray] = [np.repeat(q[:1], hold, axis=0)]
-    ss: list[np.ndarray] = [np.zeros(hold)]
-    pieces = list(itertools.pairwise(bounds))
-    step = np.linalg.norm(q[1:] - q[:-1], axis=1)
-    moving = [step[b0:b1].max() > 1e-12 for b0, b1 in pieces]
-    timed = [(b0, b1) for (b0, b1), m in zip(pieces, moving, strict=True) if m]
+    paths_q: list[np.ndarray] = []
+    layouts: list[tuple[list[tuple[int, int]], list[bool]]] = []
+    pieces_q: list[np.ndarray] = []
+    piece_first: list[int] = []
+    piece_tol: list[float] = []
+    owners: list[int] = []
+    for k, q_path in enumerate(q_paths):
+        try:
+            q = _as_path(q_path, limits)
+            bounds = _segments(stops[k], q.shape[0])
+            tol = float(tolerances[k])
+            if not (math.isfinite(tol) and tol > 0.0):
+                raise ValueError(f"tolerance: must be finite and > 0, got {tol!r}")
+        except ValueError as exc:
+            raise PathTimingError(k, str(exc)) from None
+        pieces = list(itertools.pairwise(bounds))
+        step = np.linalg.norm(q[1:] - q[:-1], axis=1)
+        moving = [step[b0:b1].max() > 1e-12 for b0, b1 in pieces]
+        for (b0, b1), m in zip(pieces, moving, strict=True):
+            if m:
+                pieces_q.append(q[b0 : b1 + 1])
+                piece_first.append(b0)
+                piece_tol.append(tol)
+                owners.append(k)
+        paths_q.append(q)
+        layouts.append((pieces, moving))
     paths: list[SmoothPath] = []
-    if timed:
-        pieces_q = [q[b0 : b1 + 1] for b0, b1 in timed]
-        paths = _smooth_paths(pieces_q, tolerance, [b0 for b0, _ in timed])
-    caps = None
-    if speed_cap is not None and paths:
-        sc = np.asarray(speed_cap, dtype=float)
-        if sc.shape != (q.shape[0] - 1,):
-            raise ValueError(f"speed_cap: expected {q.shape[0] - 1} values, got {sc.shape}")
-        bad = np.flatnonzero(~(sc > 0.0))
-        if bad.size:
-            raise ValueError(f"speed_cap: interval {int(bad[0])} is {sc[bad[0]]!r}, not > 0")
-        caps = [_interval_caps(sc, path) for path in paths]
+    if pieces_q:
+        try:
+            paths = _smooth_paths(pieces_q, piece_tol, piece_first)
+        except ValueError:  # a piece of zero length: find its path
+            for piece, first, tol, k in zip(pieces_q, piece_first, piece_tol, owners, strict=True):
+                try:
+                    _smooth_paths([piece], tol, [first])
+                except ValueError as exc:
+                    raise PathTimingError(k, str(exc)) from None
+            raise
+    caps: list[np.ndarray] | None = None
+    if any(c is not None for c in speed_caps) and paths:
+        caps = []
+        for path, k in zip(paths, owners, strict=True):
+            sc_in = speed_caps[k]
+            n_samples = paths_q[k].shape[0]
+            if sc_in is None:
+                caps.append(np.full(len(path.sigma) - 1, np.inf))
+                continue
+            sc = np.asarray(sc_in, dtype=float)
+            if sc.shape != (n_samples - 1,):
+                raise PathTimingError(
+                    k, f"speed_cap: expected {n_samples - 1} values, got {sc.shape}"
+                )
+            bad = np.flatnonzero(~(sc > 0.0))
+            if bad.size:
+                raise PathTimingError(
+                    k, f"speed_cap: interval {int(bad[0])} is {sc[bad[0]]!r}, not > 0"
+                )
+            caps.append(_interval_caps(sc, path))
     streams = iter(_streams(paths, limits, float(rate_hz), margin, caps) if paths else [])
     path_iter = iter(paths)
-    for (b0, b1), m in zip(pieces, moving, strict=True):
-        if not m:
-            seg_q, seg_s = q[b1 : b1 + 1], np.array([float(b1)])  # no motion: rest on
-        else:
-            path = next(path_iter)
-            sigma, seg_q = next(streams)
-            seg_s = path.sample_index(sigma)
-            seg_s[0], seg_s[-1] = float(b0), float(b1)
-            seg_q, seg_s = seg_q[1:], seg_s[1:]  # its first tick is the previous rest
-        qs += [seg_q, np.repeat(seg_q[-1:], hold, axis=0)]
-        ss += [seg_s, np.full(hold, float(b1))]
-    q_out = np.concatenate([q[:1], *qs])
-    s_out = np.concatenate([[0.0], *ss])
-    outside = (q_out < limits.position_lo) | (q_out > limits.position_hi)
-    if outside.any():
-        k, jj = (int(i) for i in np.argwhere(outside)[0])
-        raise ValueError(
-            f"q_path: the curve near sample {s_out[k]:.1f} takes joint {jj} to "
-            f"{q_out[k, jj]:.6f} rad, outside the position limits "
-            f"[{limits.position_lo[jj]:.6f}, {limits.position_hi[jj]:.6f}]"
-        )
-    t = np.arange(q_out.shape[0]) / float(rate_hz)
-    for arr in (t, q_out, s_out):
-        arr.setflags(write=False)
-    return TimedStream(t=t, q=q_out, s=s_out, rate_hz=float(rate_hz))
+    out: list[TimedStream] = []
+    for k, (q, (pieces, moving)) in enumerate(zip(paths_q, layouts, strict=True)):
+        qs: list[np.ndarray] = [np.repeat(q[:1], hold, axis=0)]
+        ss: list[np.ndarray] = [np.zeros(hold)]
+        for (b0, b1), m in zip(pieces, moving, strict=True):
+            if not m:
+                seg_q, seg_s = q[b1 : b1 + 1], np.array([float(b1)])  # no motion: rest on
+            else:
+                path = next(path_iter)
+                sigma, seg_q = next(streams)
+                seg_s = path.sample_index(sigma)
+                seg_s[0], seg_s[-1] = float(b0), float(b1)
+                seg_q, seg_s = seg_q[1:], seg_s[1:]  # its first tick is the previous rest
+            qs += [seg_q, np.repeat(seg_q[-1:], hold, axis=0)]
+            ss += [seg_s, np.full(hold, float(b1))]
+        q_out = np.concatenate([q[:1], *qs])
+        s_out = np.concatenate([[0.0], *ss])
+        outside = (q_out < limits.position_lo) | (q_out > limits.position_hi)
+        if outside.any():
+            i, jj = (int(v) for v in np.argwhere(outside)[0])
+            raise PathTimingError(
+                k,
+                f"q_path: the curve near sample {s_out[i]:.1f} takes joint {jj} to "
+                f"{q_out[i, jj]:.6f} rad, outside the position limits "
+                f"[{limits.position_lo[jj]:.6f}, {limits.position_hi[jj]:.6f}]",
+            )
+        t = np.arange(q_out.shape[0]) / float(rate_hz)
+        for arr in (t, q_out, s_out):
+            arr.setflags(write=False)
+        out.append(TimedStream(t=t, q=q_out, s=s_out, rate_hz=float(rate_hz)))
+    return out
 
 
 # -- the reference ----------------------------------------------------------------------

@@ -17,7 +17,13 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 from compiler.kinematics import JointLimits, TimedStream, time_parameterize, toppra_duration
-from compiler.kinematics.timing import HOLD_TICKS, PATH_TOLERANCE_RAD, smooth_path
+from compiler.kinematics.timing import (
+    HOLD_TICKS,
+    PATH_TOLERANCE_RAD,
+    PathTimingError,
+    smooth_path,
+    time_parameterize_batch,
+)
 
 PANDA = JointLimits.from_mapping(
     {
@@ -389,6 +395,53 @@ def test_segments_come_out_as_they_would_alone(arm):
     expected = np.concatenate([q[:1].repeat(HOLD_TICKS + 1, axis=0), *alone])
     assert stream.q.shape == expected.shape
     np.testing.assert_allclose(stream.q, expected, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("arm", ["panda", "yumi"])
+def test_a_batch_of_paths_comes_out_as_each_would_alone(arm):
+    # paths timed in one batch (with their own stops, tolerances and speed caps) are
+    # planned as each is alone: on these, tick for tick to round-off
+    limits, rate = ARMS[arm]
+    q_stop, stops = insertion_path()
+    if arm == "yumi":
+        q_stop = np.clip(q_stop, limits.position_lo + 0.01, limits.position_hi - 0.01)
+    paths = [
+        smooth_joint_path(limits, seed=1),
+        q_stop,
+        smooth_joint_path(limits, seed=2, step=2e-2),
+    ]
+    cap = np.full(len(paths[2]) - 1, np.inf)
+    cap[: len(cap) // 2] = 0.2
+    requests = [
+        dict(stops=(), tolerance=PATH_TOLERANCE_RAD, speed_cap=None),
+        dict(stops=stops, tolerance=2e-4, speed_cap=None),
+        dict(stops=(), tolerance=1e-4, speed_cap=cap),
+    ]
+    batch = time_parameterize_batch(
+        paths,
+        limits,
+        rate,
+        stops=[r["stops"] for r in requests],
+        tolerances=[r["tolerance"] for r in requests],
+        speed_caps=[r["speed_cap"] for r in requests],
+    )
+    for q, request, stream in zip(paths, requests, batch, strict=True):
+        alone = time_parameterize(q, limits, rate, **request)
+        assert stream.q.shape == alone.q.shape
+        np.testing.assert_allclose(stream.q, alone.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(stream.s, alone.s, rtol=1e-9, atol=1e-9)
+
+
+def test_a_batch_names_the_path_it_cannot_time():
+    good = smooth_joint_path(PANDA, seed=1)
+    bad = good.copy()
+    bad[3, 0] = PANDA.position_hi[0] + 0.1
+    with pytest.raises(PathTimingError, match="position limits") as caught:
+        time_parameterize_batch([good, good, bad], PANDA, 1000.0)
+    assert caught.value.index == 2
+    with pytest.raises(PathTimingError, match="speed_cap") as caught:
+        time_parameterize_batch([good, good], PANDA, 1000.0, speed_caps=[None, np.zeros(3)])
+    assert caught.value.index == 1
 
 
 def test_straight_line_is_within_half_a_percent_of_the_jerk_limited_optimum():
