@@ -536,13 +536,14 @@ def build_board_plan(
         leader: the arm that leads (CRAFT: routes the first fixture; MOTORCYCLE:
             slides); ``None`` for the planner's choice.
         cable_xy: the cable as observed at the start, from the connector end [m],
-            (N, 2 or 3) in the work frame; CRAFT grasps it there. ``None``: the
-            planner's estimate (a straight cable towards the first fixture).
+            (N, 2 or 3) in the work frame; both planners grasp it there. ``None``:
+            the planner's estimate (CRAFT: a straight cable towards the first
+            fixture; MOTORCYCLE: the cable along the route).
     """
     cell = cells.load(job.cell) if cell is None else cell
     start = _start(cell)
     if job.planner == "motorcycle":
-        return plan_motorcycle(job, cell, start, leader=leader)
+        return plan_motorcycle(job, cell, start, leader=leader, cable_xy=cable_xy)
     return plan_craft(job, cell, start, cable_xy=cable_xy, leader=leader)
 
 
@@ -610,7 +611,7 @@ def compile_board_job(
             [[0.0], np.cumsum(np.linalg.norm(np.diff(route.leader_xy, axis=0), axis=1))]
         )
         for _ in range(_REPLANS):
-            plan = plan_motorcycle(job, cell, start, leader=leader, route=route)
+            plan = plan_motorcycle(job, cell, start, leader=leader, route=route, cable_xy=cable_xy)
             try:
                 return _compile_plan(job, cell, plan, motions)
             except _FollowerOutOfReach as exc:

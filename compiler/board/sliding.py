@@ -28,6 +28,7 @@ route's tangent and the follower's switch to the fallback are smoothed
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from types import MappingProxyType
 
@@ -42,6 +43,7 @@ from compiler.board.motorcycle import (
     inputs_from_job,
     plan_route,
 )
+from compiler.errors import PlanError
 from compiler.jobs.board import Board, BoardJob
 
 __all__ = [
@@ -149,6 +151,7 @@ def plan_motorcycle(
     force_fallback: np.ndarray | None = None,
     params: MotorcycleParams | None = None,
     route: MotorcycleRoute | None = None,
+    cable_xy: np.ndarray | None = None,
 ) -> BoardPlan:
     """Plan a board job with MOTORCYCLE's bimanual slide.
 
@@ -164,6 +167,10 @@ def plan_motorcycle(
             ``None``.
         route: the slide route :func:`slide_route` gives for these arguments, when
             the caller has it already (an A* search per leg: not planned twice).
+        cable_xy: the cable as observed at the start, from the connector end [m],
+            (N, 2 or 3): both grippers grasp it where it lies, at the arc lengths
+            from the connector the route grasps at, and carry it onto the route
+            before the slide. ``None``: the cable is taken to lie along the route.
 
     Raises:
         NoPathError: no slide route (a waypoint in a keep-out, no A* path).
@@ -177,6 +184,8 @@ def plan_motorcycle(
     z0 = float(job.fixtures[0].xyz[2])
     z_slide = z0 + mp.lift_height_m
     z_grasp = z0 + 0.5 * cp.h
+    # the pick: down to the cable lying on the board, as CRAFT's (craft.low_m)
+    z_pick = z0 + cp.low_m if cp.low_m > 0.0 else z_grasp
     z_above = z0 + cp.omega * cp.h
     lead_xy, fol_xy = route.leader_xy, route.follower_xy
     lead_yaw = np.unwrap(np.arctan2(route.tangent_xy[:, 1], route.tangent_xy[:, 0]))
@@ -204,9 +213,14 @@ def plan_motorcycle(
     arms = _Arms(start)
     steps: list[Step] = []
     fid0 = entries[0].fixture
+    grasps = {follower: (fol_xy[k0], fol_yaw[k0]), leader: (lead_xy[k0], lead_yaw[k0])}
+    if cable_xy is not None:
+        # on the cable as it lies: as far along it from the connector as the route's
+        # grasps are, each gripper along the cable there
+        grasps = _observed_grasps(cable_xy, grasps, job.fixture(fid0).xyz[:2])
     moves = {}
-    for a, xy, yaw in ((follower, fol_xy[k0], fol_yaw[k0]), (leader, lead_xy[k0], lead_yaw[k0])):
-        above, low = np.array([*xy, z_above]), np.array([*xy, z_grasp])
+    for a, (xy, yaw) in grasps.items():
+        above, low = np.array([*xy, z_above]), np.array([*xy, z_pick])
         moves[a] = arms.path(a, [above, low], [float(yaw), float(yaw)])
     steps.append(Step("approach", fid0, MappingProxyType(moves), leader=leader))
     steps.append(
@@ -217,6 +231,15 @@ def plan_motorcycle(
             leader=leader,
         )
     )
+    if cable_xy is not None:
+        # lift the cable and carry it onto the route, both grippers together
+        paths = {}
+        onto = ((leader, lead_xy[k0], lead_yaw[k0]), (follower, fol_xy[k0], fol_yaw[k0]))
+        for a, xy, yaw in onto:
+            up = np.array([*grasps[a][0], z_slide])
+            paths[a] = (np.array([up, [*xy, z_slide]]), np.array([grasps[a][1], yaw]))
+        keys = arms.together(paths)
+        steps.append(Step("slide", fid0, MappingProxyType(keys), leader=leader, sync=True))
 
     def with_z(xy: np.ndarray) -> np.ndarray:
         return np.column_stack([xy, np.full(len(xy), z_slide)])
@@ -270,6 +293,47 @@ def plan_motorcycle(
         cable_xy=cable_xy,
         start=MappingProxyType({a: np.asarray(start[a], dtype=float) for a in ARMS}),
     )
+
+
+def _observed_grasps(
+    cable_xy: np.ndarray,
+    planned: Mapping[str, tuple[np.ndarray, float]],
+    connector_xy: np.ndarray,
+) -> dict[str, tuple[np.ndarray, float]]:
+    """The planned grasps moved onto the observed cable, ``{arm: (xy, yaw)}``.
+
+    Each arm grasps the observed cable as far along it from the connector end as its
+    planned grasp lies from the connector (its straight distance: the route leaves the
+    connector straight), with its x axis along the cable there, turned the way nearer
+    its planned yaw (a cage takes the cable either way round).
+
+    Raises:
+        PlanError: the observed cable is shorter than a grasp's distance.
+    """
+    nodes = np.asarray(cable_xy, dtype=float)[:, :2]
+    seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    out = {}
+    for a, (xy, yaw) in planned.items():
+        target = float(np.linalg.norm(np.asarray(xy, dtype=float) - connector_xy))
+        if target > s[-1]:
+            raise PlanError(
+                f"the observed cable ({s[-1]:.3f} m) is shorter than the grasp of arm {a} "
+                f"at {target:.3f} m from the connector",
+                field="cable",
+            )
+        k = int(np.clip(np.searchsorted(s, target) - 1, 0, len(seg) - 1))
+        w = (target - s[k]) / seg[k] if seg[k] > 0 else 0.0
+        p = nodes[k] + w * (nodes[k + 1] - nodes[k])
+        d = nodes[k + 1] - nodes[k]
+        along = math.atan2(float(d[1]), float(d[0]))
+        # the same way round as planned, within half a turn
+        turn = (along - float(yaw) + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(turn) > math.pi / 2:
+            along += math.pi
+            turn = (along - float(yaw) + math.pi) % (2.0 * math.pi) - math.pi
+        out[a] = (p, float(yaw) + turn)
+    return out
 
 
 def _vertex_at(route: MotorcycleRoute, sample: int) -> int:

@@ -18,6 +18,7 @@ from compiler.board import resample, sign_vector
 from compiler.board.compile import _step_samples, build_board_plan, compile_board_job
 from compiler.board.motorcycle import BoardArea, MotorcycleParams, plan_route
 from compiler.board.sliding import motorcycle_params, slide_route
+from compiler.errors import PlanError
 from compiler.jobs.board import Board
 from compiler.pipeline import cell_checks
 from compiler.program import encode
@@ -52,7 +53,8 @@ def test_slides_move_both_arms_key_by_key(path):
         right, left = step.moves["right"], step.moves["left"]
         assert np.all(right.p[1:, 1] <= left.p[1:, 1] + 1e-9)
         # no jumps: the follower's path is continuous (smoothed tangent, blended fallback)
-        assert np.linalg.norm(np.diff(fol.p, axis=0), axis=1).max() < 0.03
+        # (across the board: the first slide lifts the cable from the pick straight up)
+        assert np.linalg.norm(np.diff(fol.p[:, :2], axis=0), axis=1).max() < 0.03
         assert np.abs(np.diff(lead.yaw)).max() < 0.6 and np.abs(np.diff(fol.yaw)).max() < 0.6
         # sampled together: one count for both arms, every step within the cell's steps
         samples = _step_samples(step, 0.005, 0.05)
@@ -160,3 +162,56 @@ def test_cell_section_overrides_the_slide_defaults():
     data["motorcycle"] = {"follower_offset": 0.07}
     with pytest.raises(cells.CellError, match="unknown parameter"):
         motorcycle_params(dataclasses.replace(CELL, data=data))
+
+
+def _polyline_distance(xy: np.ndarray, nodes: np.ndarray) -> float:
+    a, b = nodes[:-1], nodes[1:]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    return float(np.min(np.linalg.norm(a + t[:, None] * ab - xy, axis=1)))
+
+
+def test_the_grasps_are_on_the_observed_cable_and_carry_it_onto_the_route():
+    # the cable as a sim observes it: leaving the connector and bending away from the
+    # route; both grippers pick it where it lies, as far from the connector as the
+    # route's grasps, along it, down at the cable, then carry it onto the route
+    job = jobs.load(MOTORCYCLE[1])
+    c = job.fixture(job.routing[0].fixture).xyz[:2]
+    s = np.linspace(0.0, job.cable.length_m, 126)
+    bend = 0.6 * np.minimum(s, 0.3)  # a steady turn over the first 0.3 m
+    heading = np.cumsum(np.gradient(bend)) + 0.3
+    step = np.gradient(s)
+    cable = c + np.cumsum(np.column_stack([np.cos(heading), np.sin(heading)]) * step[:, None], 0)
+    cable = np.vstack([c, cable[1:]])
+    planned = build_board_plan(job, CELL)
+    plan = build_board_plan(job, CELL, cable_xy=cable)
+    approach, grasp, carry = plan.steps[:3]
+    assert (approach.kind, grasp.kind, carry.kind) == ("approach", "grasp", "slide")
+    z_pick = float(job.fixtures[0].xyz[2]) + float(CELL.section("craft")["low_m"])
+    for arm, keys in approach.moves.items():
+        end = keys.p[-1]
+        assert _polyline_distance(end[None, :2], cable) < 1e-9
+        assert end[2] == pytest.approx(z_pick)
+        # the planned grasp's distance from the connector, along the observed cable
+        target = float(np.linalg.norm(planned.steps[0].moves[arm].p[-1][:2] - c))
+        k = int(np.argmin(np.linalg.norm(cable - end[:2], axis=1)))
+        along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(cable, axis=0), axis=1))])
+        assert abs(along[k] - target) < 0.025  # within one node spacing
+        t = cable[min(k + 1, len(cable) - 1)] - cable[max(k - 1, 0)]
+        yaw = keys.yaw[-1]
+        assert abs(np.sin(yaw - np.arctan2(t[1], t[0]))) < 0.1  # x along the cable
+    # the carry ends where the plan without an observed cable grasps, at slide height
+    assert carry.sync and set(carry.moves) == {"right", "left"}
+    for arm, keys in carry.moves.items():
+        np.testing.assert_allclose(keys.p[-1][:2], planned.steps[0].moves[arm].p[-1][:2], atol=1e-9)
+    program = compile_board_job(job, CELL, cable_xy=cable)
+    limits, fk = cell_checks(CELL)
+    assert verify(program, limits, fk).ok
+
+
+def test_an_observed_cable_too_short_for_the_grasps_is_refused():
+    job = jobs.load(MOTORCYCLE[1])
+    c = job.fixture(job.routing[0].fixture).xyz[:2]
+    short = c + np.outer(np.linspace(0.0, 0.05, 4), [1.0, 0.0])
+    with pytest.raises(PlanError, match=r"observed cable .* shorter than the grasp"):
+        build_board_plan(job, CELL, cable_xy=short)
