@@ -1,8 +1,8 @@
 """Compile speed and time optimality of every example job.
 
 For each example: compile wall time (load, plan, IK, time parameterization and
-verification) against the program's duration (``speedup`` = duration_s /
-compile_s), and the duration of the timed motion against the time-optimal
+verification; the least of five compiles, as the machine is shared) against the
+program's duration (``speedup`` = duration_s / compile_s), and the duration of the timed motion against the time-optimal
 velocity/acceleration-limited duration of the same joint path with the same exact
 stops, computed with TOPP-RA on a converged grid (``optimality_ratio``; the
 gripper's grasp and release holds are not part of the path and are left out of it;
@@ -25,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def measure(path: Path, repeats: int = 3) -> dict[str, object]:
+def measure(path: Path, repeats: int = 5) -> dict[str, object]:
     import cells
     from compiler import jobs
     from compiler.kinematics.timing import toppra_duration
@@ -81,7 +81,7 @@ def measure(path: Path, repeats: int = 3) -> dict[str, object]:
     }
 
 
-def measure_board(path: Path, repeats: int = 2) -> dict[str, object]:
+def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
     import cells
     from compiler import jobs
     from compiler.board.compile import compile_board_job
