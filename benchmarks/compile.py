@@ -2,14 +2,15 @@
 
 For each example: compile wall time (load, plan, IK, time parameterization and
 verification; the least of five compiles, as the machine is shared) against the
-program's duration (``speedup`` = duration_s / compile_s), and the duration of the timed motion against the time-optimal
-velocity/acceleration-limited duration of the same joint path with the same exact
-stops, computed with TOPP-RA on a converged grid (``optimality_ratio``; the
-gripper's grasp and release holds are not part of the path and are left out of it;
-board jobs: the sum over the program's timed steps, each step's joint path with both
-moving arms side by side). The reference has the program's own constraints beyond
-the joint limits: the cap on the path speed from the tools' top speeds, and, where a
-gripper holds the cable, the joint limits at the cell's ``cable_margin`` pace.
+program's duration (``speedup`` = duration_s / compile_s), and the duration of the
+timed motion against the time-optimal velocity/acceleration-limited duration of the
+same joint path with the same exact stops, computed with TOPP-RA on a converged grid
+(``optimality_ratio``; the gripper's grasp and release holds are not part of the
+path and are left out of it; board jobs: the sum over the program's timed steps,
+each step's joint path with both moving arms side by side). The reference has the
+program's own constraints beyond the joint limits: the cap on the path speed from
+the tools' top speeds, and, where a gripper holds the cable, the joint limits at the
+cell's ``cable_margin`` pace.
 
     python benchmarks/compile.py [--json]
 """

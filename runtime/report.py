@@ -12,7 +12,18 @@ from runtime.executor import RunResult, Stopped
 
 __all__ = ["run_report"]
 
-_MOTIONS = ("grasp", "release", "move", "end", "approach", "retreat", "hold", "swap", "stop")
+_MOTIONS = (
+    "grasp",
+    "release",
+    "move",
+    "end",
+    "approach",
+    "retreat",
+    "hold",
+    "swap",
+    "stop",
+    "carry",
+)
 """Segment kinds that only move or grasp; every other segment with a fixture routes the
 cable at it (``fix``, ``cornerfix``, ``uclip``, ``unimanual``, ``connector``, ...)."""
 

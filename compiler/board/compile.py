@@ -667,7 +667,8 @@ def _timed(
     short step.
 
     Raises:
-        PlanError: a step cannot be timed (named).
+        PlanError: a step cannot be timed: the earliest such step, named (a batch
+            that fails as a whole is timed again step by step to find it).
     """
     from compiler.pipeline import path_speed_cap
 
@@ -675,27 +676,39 @@ def _timed(
     for motion in motions:
         groups.setdefault((motion.moving, motion.holding), []).append(motion)
     out: dict[int, tuple[TimedStream, np.ndarray | None]] = {}
+    failures: list[tuple[int, str, ValueError]] = []  # (step, kind, error)
+
+    def batch(
+        group: list[_Motion], caps: list[np.ndarray | None], holding: bool
+    ) -> list[TimedStream]:
+        return time_parameterize_batch(
+            [m.q_path for m in group],
+            group[0].limits,
+            params.rate_hz,
+            margin=params.planned_margin(holding),
+            tolerances=[m.tolerance for m in group],
+            speed_caps=caps,
+        )
+
     for (_, holding), group in groups.items():
         caps = [path_speed_cap(m.q_path, m.caps) for m in group]
         try:
-            streams = time_parameterize_batch(
-                [m.q_path for m in group],
-                group[0].limits,
-                params.rate_hz,
-                margin=params.planned_margin(holding),
-                tolerances=[m.tolerance for m in group],
-                speed_caps=caps,
-            )
+            streams = batch(group, caps, holding)
         except PathTimingError as exc:
-            bad = group[exc.index].step if 0 <= exc.index < len(group) else group[0].step
-            n_step = group[exc.index].n_step if 0 <= exc.index < len(group) else group[0].n_step
-            raise PlanError(f"step {n_step} ({bad.kind}): time parameterization: {exc}") from exc
-        except ValueError as exc:
-            raise PlanError(
-                f"step {group[0].n_step} ({group[0].step.kind}): time parameterization: {exc}"
-            ) from exc
+            failures.append((group[exc.index].n_step, group[exc.index].step.kind, exc))
+            continue
+        except ValueError:
+            for motion, cap in zip(group, caps, strict=True):  # step by step, then
+                try:
+                    out[id(motion)] = (batch([motion], [cap], holding)[0], cap)
+                except ValueError as exc:
+                    failures.append((motion.n_step, motion.step.kind, exc))
+            continue
         for motion, stream, cap in zip(group, streams, caps, strict=True):
             out[id(motion)] = (stream, cap)
+    if failures:
+        n_step, kind, error = min(failures, key=lambda f: f[0])
+        raise PlanError(f"step {n_step} ({kind}): time parameterization: {error}") from error
     return out
 
 

@@ -58,8 +58,9 @@ class Step:
         kind: ``approach``, ``descend`` (an open gripper straight down onto the
             cable), ``grasp``, ``release``, ``unimanual``, ``bimanual``, ``swap``,
             ``lay`` (a closed gripper lowers its side of the cable before it lets go),
-            ``connector``, ``retreat``, ``hold``; MOTORCYCLE's ``slide`` and
-            ``insert``.
+            ``connector``, ``retreat``, ``hold``; MOTORCYCLE's ``carry`` (both
+            grippers lift the cable where they grasped it and carry it onto the
+            route), ``slide`` and ``insert``.
         fixture: the fixture id the step serves, -1 for none.
         moves: the arms that move, with their keys; the others hold.
         grip: gripper commands at the end of the step (``close`` / ``open``).

@@ -965,19 +965,21 @@ def _edge_free(
     """For each move, a flat (N,) list: the edge from each node along it is clear.
 
     An edge is clear when no keep-out blocks it and it stays on the grid; each
-    obstacle's blocked edges are computed once (:func:`_blocked_by`), since the
-    searches of one route share most obstacles.
+    obstacle's blocked edges on a grid are computed once (:func:`_blocked_by`, keyed
+    by the grid's numbers), since the searches of a route, and the routes of one job's
+    replans, share most obstacles.
     """
-    free = _on_grid(grid, tuple(moves)).copy()
+    key = (tuple(float(v) for v in grid.origin), float(grid.pitch), tuple(grid.shape))
+    free = _on_grid(key[2], tuple(moves)).copy()
     for centre in c:
-        free &= ~_blocked_by(grid, float(centre[0]), float(centre[1]), r, tuple(moves))
+        free &= ~_blocked_by(*key, float(centre[0]), float(centre[1]), r, tuple(moves))
     return [row.tolist() for row in free]
 
 
 @functools.lru_cache(maxsize=64)
-def _on_grid(grid: GridSpec, moves: tuple[tuple[int, int], ...]) -> np.ndarray:
+def _on_grid(shape: tuple[int, int], moves: tuple[tuple[int, int], ...]) -> np.ndarray:
     """(moves, N): the edge from each node along each move ends on the grid."""
-    nx, ny = grid.shape
+    nx, ny = shape
     out = np.zeros((len(moves), nx, ny), dtype=bool)
     for m, (di, dj) in enumerate(moves):
         out[m, max(0, -di) : nx - max(0, di), max(0, -dj) : ny - max(0, dj)] = True
@@ -988,9 +990,16 @@ def _on_grid(grid: GridSpec, moves: tuple[tuple[int, int], ...]) -> np.ndarray:
 
 @functools.lru_cache(maxsize=512)
 def _blocked_by(
-    grid: GridSpec, cx: float, cy: float, r: float, moves: tuple[tuple[int, int], ...]
+    origin: tuple[float, ...],
+    pitch: float,
+    shape: tuple[int, ...],
+    cx: float,
+    cy: float,
+    r: float,
+    moves: tuple[tuple[int, int], ...],
 ) -> np.ndarray:
     """(moves, N): the edge from each node along each move comes nearer ``(cx, cy)`` than r."""
+    grid = GridSpec(origin=np.array(origin), pitch=pitch, shape=(int(shape[0]), int(shape[1])))
     nx, ny = grid.shape
     nodes = grid.nodes_xy()  # (nx, ny, 2)
     centre = np.array([[cx, cy]])

@@ -239,7 +239,7 @@ def plan_motorcycle(
             up = np.array([*grasps[a][0], z_slide])
             paths[a] = (np.array([up, [*xy, z_slide]]), np.array([grasps[a][1], yaw]))
         keys = arms.together(paths)
-        steps.append(Step("slide", fid0, MappingProxyType(keys), leader=leader, sync=True))
+        steps.append(Step("carry", fid0, MappingProxyType(keys), leader=leader, sync=True))
 
     def with_z(xy: np.ndarray) -> np.ndarray:
         return np.column_stack([xy, np.full(len(xy), z_slide)])
@@ -325,7 +325,14 @@ def _observed_grasps(
         k = int(np.clip(np.searchsorted(s, target) - 1, 0, len(seg) - 1))
         w = (target - s[k]) / seg[k] if seg[k] > 0 else 0.0
         p = nodes[k] + w * (nodes[k + 1] - nodes[k])
-        d = nodes[k + 1] - nodes[k]
+        # the cable's direction there (across a node lying on the previous one: the
+        # nearest segments that have a length)
+        lo, hi = k, k + 1
+        while float(np.linalg.norm(nodes[hi] - nodes[lo])) < 1e-9 and (
+            lo > 0 or hi < len(nodes) - 1
+        ):
+            lo, hi = max(lo - 1, 0), min(hi + 1, len(nodes) - 1)
+        d = nodes[hi] - nodes[lo]
         along = math.atan2(float(d[1]), float(d[0]))
         # the same way round as planned, within half a turn
         turn = (along - float(yaw) + math.pi) % (2.0 * math.pi) - math.pi

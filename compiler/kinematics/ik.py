@@ -138,6 +138,11 @@ def solve_pose(
     K: np.ndarray | None = None  # damped pseudo-inverse J^T (J J^T + lambda I)^-1, (n, 6)
     n_it = options.max_iterations if max_iterations is None else max_iterations
     history: list[float] = []  # the error at each iteration (only with ``stall``)
+    if stall is not None and not (0 < stall[1] <= stall[0] and 0.0 < stall[2] <= 1.0):
+        raise ValueError(
+            f"stall: expected (iteration, window, ratio) with 0 < window <= iteration and "
+            f"0 < ratio <= 1, got {stall!r}"
+        )
     # (the loop runs on small arrays: plain floats and in-place operations where they
     # save numpy's per-call overhead)
     for it in range(n_it):

@@ -1753,11 +1753,12 @@ def time_parameterize_batch(
 
     The segments of all paths are smoothed, planned, sampled and checked together
     (one set of array operations for all), which saves most of the per-call work on
-    many short paths, such as the steps of a board plan. Each path is planned as
-    :func:`time_parameterize` plans it alone, and every stream passes the same check;
-    the shared grid's arc-length offsets change round-off, which can move one of the
-    planner's local slow-downs, so a stream may come out a few ticks longer or shorter
-    than alone (on the board examples: within 0.12 s either way, most to the tick).
+    many short paths, such as the steps of a board plan. Every path goes through the
+    same steps as in :func:`time_parameterize` and every stream passes the same check,
+    but the streams are not bit for bit those of paths timed one by one: the shared
+    grid's arc-length offsets change round-off, which can move one of the planner's
+    local slow-downs (on the board examples a stream came out within 0.12 s of its
+    duration alone, either way, most to the tick).
 
     Args:
         q_paths: the paths, each (N_i, n) with the same n.
@@ -1778,6 +1779,9 @@ def time_parameterize_batch(
     stops = [()] * count if stops is None else stops
     tolerances = [PATH_TOLERANCE_RAD] * count if tolerances is None else tolerances
     speed_caps = [None] * count if speed_caps is None else speed_caps
+    for name, given in (("stops", stops), ("tolerances", tolerances), ("speed_caps", speed_caps)):
+        if len(given) != count:
+            raise ValueError(f"{name}: {len(given)} entries for {count} paths")
     hold = HOLD_TICKS
     paths_q: list[np.ndarray] = []
     layouts: list[tuple[list[tuple[int, int]], list[bool]]] = []

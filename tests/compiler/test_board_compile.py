@@ -200,3 +200,47 @@ def test_where_the_planners_leader_cannot_make_a_step_the_other_arm_leads():
     s = program.segments
     first_primitive = next(k for k in range(len(s.kind)) if s.kind[k] == "bimanual")
     assert s.arm[first_primitive] == "right"
+
+
+def _motion(n_step: int, kind: str, q_path: np.ndarray) -> board_compile._Motion:
+    arm = ARMS["right"]
+    return board_compile._Motion(
+        n_step=n_step,
+        step=board_compile.Step(kind, -1),
+        moving=("right",),
+        q_path=q_path,
+        limits=arm.limits,
+        tolerance=1e-4,
+        caps=[(arm, 0.2)],
+        holding=True,
+        planned={},
+        resting={},
+        fingers={},
+    )
+
+
+def test_steps_timed_in_a_batch_each_get_their_stream_and_a_failure_names_its_step():
+    from compiler.errors import PlanError
+    from compiler.pipeline import motion_params
+
+    params = motion_params(CELL)
+    home = np.asarray(ARMS["right"].q_home, dtype=float)
+    good = [
+        _motion(k, "hold", home + np.outer(np.linspace(0, 0.05 * (k + 1), 12), np.ones(7)))
+        for k in range(3)
+    ]
+    streams = board_compile._timed(good, params)
+    for m in good:
+        stream, cap = streams[id(m)]
+        np.testing.assert_array_equal(stream.q[-1], m.q_path[-1])
+        assert cap is not None and cap.shape == (len(m.q_path) - 1,)
+    # a sample past a joint limit: the earliest failing step is named, by its own
+    # number, though the batch timed first (the steps held at the cable pace) fails later
+    hi = ARMS["right"].limits.position_hi
+    bad_q = good[2].q_path.copy()
+    bad_q[5, 0] = hi[0] + 0.1
+    later = _motion(9, "unimanual", bad_q)
+    bad = _motion(7, "lay", bad_q)
+    bad.holding = False
+    with pytest.raises(PlanError, match=r"^step 7 \(lay\): time parameterization: q_path"):
+        board_compile._timed([good[0], later, bad, good[1]], params)

@@ -178,6 +178,9 @@ def test_a_search_drops_a_stalled_seed_where_its_error_stops_falling():
     assert not ok
     assert err == errors[stops[0]]
     np.testing.assert_array_equal(q, solve_pose(ARM, far, ARM.q_home, max_iterations=stops[0])[0])
+    for bad in ((11, 12, 0.9), (11, 0, 0.9), (11, 5, 0.0), (11, 5, 1.5)):
+        with pytest.raises(ValueError, match="stall"):
+            solve_pose(ARM, far, ARM.q_home, stall=bad)
 
 
 def test_unreachable_pose_is_named():

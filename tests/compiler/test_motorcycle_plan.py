@@ -53,8 +53,10 @@ def test_slides_move_both_arms_key_by_key(path):
         right, left = step.moves["right"], step.moves["left"]
         assert np.all(right.p[1:, 1] <= left.p[1:, 1] + 1e-9)
         # no jumps: the follower's path is continuous (smoothed tangent, blended fallback)
-        # (across the board: the first slide lifts the cable from the pick straight up)
-        assert np.linalg.norm(np.diff(fol.p[:, :2], axis=0), axis=1).max() < 0.03
+        # (a key straight up, the first slide's lift of the cable from the pick, aside)
+        d = np.diff(fol.p, axis=0)
+        lift = np.linalg.norm(d[:, :2], axis=1) < 1e-9
+        assert np.linalg.norm(d[~lift], axis=1).max() < 0.03
         assert np.abs(np.diff(lead.yaw)).max() < 0.6 and np.abs(np.diff(fol.yaw)).max() < 0.6
         # sampled together: one count for both arms, every step within the cell's steps
         samples = _step_samples(step, 0.005, 0.05)
@@ -186,7 +188,7 @@ def test_the_grasps_are_on_the_observed_cable_and_carry_it_onto_the_route():
     planned = build_board_plan(job, CELL)
     plan = build_board_plan(job, CELL, cable_xy=cable)
     approach, grasp, carry = plan.steps[:3]
-    assert (approach.kind, grasp.kind, carry.kind) == ("approach", "grasp", "slide")
+    assert (approach.kind, grasp.kind, carry.kind) == ("approach", "grasp", "carry")
     z_pick = float(job.fixtures[0].xyz[2]) + float(CELL.section("craft")["low_m"])
     for arm, keys in approach.moves.items():
         end = keys.p[-1]

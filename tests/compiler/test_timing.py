@@ -442,6 +442,8 @@ def test_a_batch_names_the_path_it_cannot_time():
     with pytest.raises(PathTimingError, match="speed_cap") as caught:
         time_parameterize_batch([good, good], PANDA, 1000.0, speed_caps=[None, np.zeros(3)])
     assert caught.value.index == 1
+    with pytest.raises(ValueError, match="tolerances: 1 entries for 2 paths"):
+        time_parameterize_batch([good, good], PANDA, 1000.0, tolerances=[1e-4])
 
 
 def test_straight_line_is_within_half_a_percent_of_the_jerk_limited_optimum():
