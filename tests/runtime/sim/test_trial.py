@@ -115,3 +115,30 @@ def test_wireloom_view_writes_the_scene_and_needs_a_display(tmp_path, monkeypatc
     assert model.nflex == 1 and model.nu > 0
     r = CliRunner().invoke(app, ["view", str(tmp_path / "none.yaml")])
     assert r.exit_code == 2 and "none.yaml" in r.output
+
+
+def test_motorcycle_grasps_the_cable_where_it_lies_and_holds_it_onto_the_route():
+    # MOTORCYCLE's grippers close on the cable the backend observes, not on the
+    # route's points, and carry it onto the route: both hold it when the slide begins
+    from compiler.board.compile import compile_board_job
+
+    job = jobs.load(ROOT / "examples" / "boards" / "52-board-motorcycle-clips.yaml")
+    sim = SimBackend(job, seed=0)
+    with sim:
+        assert sim.cable_initial_work is not None
+        program = compile_board_job(job, sim.cell, cable_xy=sim.cable_initial_work)
+        kinds = [str(k) for k in program.segments.kind]
+        assert kinds[:4] == ["approach", "grasp", "carry", "slide"]
+        end = round(float(program.segments.t1[2]) * program.rate_hz)
+        sim.place({a: program.q[a][0] for a in program.arms})
+        for k in range(end + 1):
+            fb = sim.step(
+                Command(
+                    tick=k,
+                    t=float(program.t[k]),
+                    q={a: program.q[a][k] for a in program.arms},
+                    gripper={a: float(program.gripper[a][k]) for a in program.arms},
+                )
+            )
+        assert fb.truth is not None
+        assert fb.truth["holding"] == {"right": True, "left": True}
