@@ -698,7 +698,8 @@ def _timed(
             failures.append((group[exc.index].n_step, group[exc.index].step.kind, exc))
             continue
         except ValueError:
-            for motion, cap in zip(group, caps, strict=True):  # step by step, then
+            # the batch failed as a whole: time its steps one at a time to name the one
+            for motion, cap in zip(group, caps, strict=True):
                 try:
                     out[id(motion)] = (batch([motion], [cap], holding)[0], cap)
                 except ValueError as exc:
