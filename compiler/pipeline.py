@@ -25,7 +25,7 @@ from compiler.kinematics import (
     tool_poses,
 )
 from compiler.kinematics.ik import UnreachableError
-from compiler.kinematics.timing import TimedStream, time_parameterize
+from compiler.kinematics.timing import TimedStream, time_parameterize_batch
 from compiler.labels import RuleTable
 from compiler.plan import Plan, build_plan
 from compiler.program import ArmLimits, Program, Segments, current_versions
@@ -176,17 +176,42 @@ def timed_within_speed(
     Raises:
         ValueError: as :func:`time_parameterize`.
     """
-    cap = path_speed_cap(q_path, arms)
-    stream = time_parameterize(
-        q_path,
+    return timed_within_speed_batch(
+        [q_path], limits, params, [arms], stops=[stops], tolerances=[tolerance], holding=holding
+    )[0]
+
+
+def timed_within_speed_batch(
+    q_paths: Sequence[np.ndarray],
+    limits: JointLimits,
+    params: MotionParams,
+    arms: Sequence[Sequence[tuple[ArmModel, float]]],
+    *,
+    stops: Sequence[Sequence[int]] | None = None,
+    tolerances: Sequence[float],
+    holding: bool = False,
+) -> list[tuple[TimedStream, np.ndarray | None]]:
+    """:func:`timed_within_speed` of several paths of the same arms at once.
+
+    One :func:`time_parameterize_batch` for all (see there for how its streams
+    compare with paths timed one by one); per path its ``arms``, ``stops`` and
+    tolerance; ``holding`` for all.
+
+    Raises:
+        PathTimingError: a path cannot be timed (``index`` names it).
+        ValueError: as :func:`time_parameterize_batch`.
+    """
+    caps = [path_speed_cap(q, a) for q, a in zip(q_paths, arms, strict=True)]
+    streams = time_parameterize_batch(
+        q_paths,
         limits,
         params.rate_hz,
         stops=stops,
         margin=params.planned_margin(holding),
-        tolerance=tolerance,
-        speed_cap=cap,
+        tolerances=tolerances,
+        speed_caps=caps,
     )
-    return stream, cap
+    return list(zip(streams, caps, strict=True))
 
 
 CORNER_SHARE = 0.5

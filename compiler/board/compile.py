@@ -36,7 +36,7 @@ from compiler.kinematics import (
 )
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.ik import UnreachableError
-from compiler.kinematics.timing import PathTimingError, TimedStream, time_parameterize_batch
+from compiler.kinematics.timing import PathTimingError, TimedStream
 from compiler.program import Program, Segments, current_versions
 from compiler.trajectories import Keys, interpolate, yaw_quat
 
@@ -663,14 +663,14 @@ def _timed(
     """Each motion's stream and path speed cap, keyed by ``id(motion)``.
 
     Motions of the same arms at the same pace are timed in one batch
-    (:func:`time_parameterize_batch`), without the per-call work repeated for every
-    short step.
+    (:func:`~compiler.pipeline.timed_within_speed_batch`), without the per-call work
+    repeated for every short step.
 
     Raises:
         PlanError: a step cannot be timed: the earliest such step, named (a batch
             that fails as a whole is timed again step by step to find it).
     """
-    from compiler.pipeline import path_speed_cap
+    from compiler.pipeline import timed_within_speed_batch
 
     groups: dict[tuple[tuple[str, ...], bool], list[_Motion]] = {}
     for motion in motions:
@@ -678,35 +678,32 @@ def _timed(
     out: dict[int, tuple[TimedStream, np.ndarray | None]] = {}
     failures: list[tuple[int, str, ValueError]] = []  # (step, kind, error)
 
-    def batch(
-        group: list[_Motion], caps: list[np.ndarray | None], holding: bool
-    ) -> list[TimedStream]:
-        return time_parameterize_batch(
+    def batch(group: list[_Motion], holding: bool) -> list[tuple[TimedStream, np.ndarray | None]]:
+        return timed_within_speed_batch(
             [m.q_path for m in group],
             group[0].limits,
-            params.rate_hz,
-            margin=params.planned_margin(holding),
+            params,
+            [m.caps for m in group],
             tolerances=[m.tolerance for m in group],
-            speed_caps=caps,
+            holding=holding,
         )
 
     for (_, holding), group in groups.items():
-        caps = [path_speed_cap(m.q_path, m.caps) for m in group]
         try:
-            streams = batch(group, caps, holding)
+            timed = batch(group, holding)
         except PathTimingError as exc:
             failures.append((group[exc.index].n_step, group[exc.index].step.kind, exc))
             continue
         except ValueError:
             # the batch failed as a whole: time its steps one at a time to name the one
-            for motion, cap in zip(group, caps, strict=True):
+            for motion in group:
                 try:
-                    out[id(motion)] = (batch([motion], [cap], holding)[0], cap)
+                    out[id(motion)] = batch([motion], holding)[0]
                 except ValueError as exc:
                     failures.append((motion.n_step, motion.step.kind, exc))
             continue
-        for motion, stream, cap in zip(group, streams, caps, strict=True):
-            out[id(motion)] = (stream, cap)
+        for motion, stream_cap in zip(group, timed, strict=True):
+            out[id(motion)] = stream_cap
     if failures:
         n_step, kind, error = min(failures, key=lambda f: f[0])
         raise PlanError(f"step {n_step} ({kind}): time parameterization: {error}") from error

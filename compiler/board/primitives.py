@@ -22,6 +22,7 @@ __all__ = [
     "CraftParams",
     "Unimanual",
     "bimanual_goal",
+    "cable_point",
     "follower_grasp_point",
     "initial_grasps",
     "unimanual",
@@ -243,18 +244,38 @@ def initial_grasps(
     Raises:
         ValueError: the cable is shorter than the leader's grasp distance.
     """
-    nodes = np.asarray(cable_xy, dtype=float)[:, :2]
-    seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
     d01 = float(np.linalg.norm(_xy(f1) - _xy(f0)))
     d12 = float(np.linalg.norm(_xy(f2) - _xy(f1)))
     out = []
     for target in (0.5 * d01, d01 + 0.5 * d12):
-        if target > s[-1]:
-            raise ValueError(f"the cable ({s[-1]:.3f} m) is shorter than a grasp at {target:.3f} m")
-        k = int(np.clip(np.searchsorted(s, target) - 1, 0, len(seg) - 1))
-        w = (target - s[k]) / seg[k] if seg[k] > 0 else 0.0
-        p = nodes[k] + w * (nodes[k + 1] - nodes[k])
-        tangent = _unit(nodes[k + 1] - nodes[k])
+        p, tangent = cable_point(cable_xy, target)
         out += [p, np.array(math.atan2(tangent[1], tangent[0]) + math.pi / 2)]
     return out[0], out[1], out[2], out[3]
+
+
+def cable_point(cable_xy: np.ndarray, along_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The point ``along_m`` along a cable polyline from its first node, and its direction.
+
+    Args:
+        cable_xy: nodes from the connector end [m], shape (N, 2 or 3).
+        along_m: arc length from the first node [m].
+
+    Returns:
+        (point (2,) [m], unit tangent (2,) towards the far end); across nodes lying on
+        one another, the direction of the nearest segments that have a length.
+
+    Raises:
+        ValueError: the cable is shorter than ``along_m``.
+    """
+    nodes = np.asarray(cable_xy, dtype=float)[:, :2]
+    seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if along_m > s[-1]:
+        raise ValueError(f"the cable ({s[-1]:.3f} m) is shorter than a grasp at {along_m:.3f} m")
+    k = int(np.clip(np.searchsorted(s, along_m) - 1, 0, len(seg) - 1))
+    w = (along_m - s[k]) / seg[k] if seg[k] > 0 else 0.0
+    p = nodes[k] + w * (nodes[k + 1] - nodes[k])
+    lo, hi = k, k + 1
+    while float(np.linalg.norm(nodes[hi] - nodes[lo])) < 1e-12 and (lo > 0 or hi < len(nodes) - 1):
+        lo, hi = max(lo - 1, 0), min(hi + 1, len(nodes) - 1)
+    return p, _unit(nodes[hi] - nodes[lo])

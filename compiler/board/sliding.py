@@ -43,6 +43,7 @@ from compiler.board.motorcycle import (
     inputs_from_job,
     plan_route,
 )
+from compiler.board.primitives import cable_point
 from compiler.errors import PlanError
 from compiler.jobs.board import Board, BoardJob
 
@@ -310,29 +311,15 @@ def _observed_grasps(
     Raises:
         PlanError: the observed cable is shorter than a grasp's distance.
     """
-    nodes = np.asarray(cable_xy, dtype=float)[:, :2]
-    seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
     out = {}
     for a, (xy, yaw) in planned.items():
         target = float(np.linalg.norm(np.asarray(xy, dtype=float) - connector_xy))
-        if target > s[-1]:
+        try:
+            p, d = cable_point(cable_xy, target)
+        except ValueError as exc:
             raise PlanError(
-                f"the observed cable ({s[-1]:.3f} m) is shorter than the grasp of arm {a} "
-                f"at {target:.3f} m from the connector",
-                field="cable",
-            )
-        k = int(np.clip(np.searchsorted(s, target) - 1, 0, len(seg) - 1))
-        w = (target - s[k]) / seg[k] if seg[k] > 0 else 0.0
-        p = nodes[k] + w * (nodes[k + 1] - nodes[k])
-        # the cable's direction there (across a node lying on the previous one: the
-        # nearest segments that have a length)
-        lo, hi = k, k + 1
-        while float(np.linalg.norm(nodes[hi] - nodes[lo])) < 1e-9 and (
-            lo > 0 or hi < len(nodes) - 1
-        ):
-            lo, hi = max(lo - 1, 0), min(hi + 1, len(nodes) - 1)
-        d = nodes[hi] - nodes[lo]
+                f"the observed cable is shorter than the grasp of arm {a} ({exc})", field="cable"
+            ) from exc
         along = math.atan2(float(d[1]), float(d[0]))
         # the same way round as planned, within half a turn
         turn = (along - float(yaw) + math.pi) % (2.0 * math.pi) - math.pi

@@ -10,6 +10,7 @@ import pytest
 from compiler.board.primitives import (
     CraftParams,
     bimanual_goal,
+    cable_point,
     follower_grasp_point,
     initial_grasps,
     unimanual,
@@ -118,3 +119,19 @@ def test_params_ranges():
     with pytest.raises(ValueError, match="unknown parameter"):
         CraftParams.from_mapping({"lamda": 0.5})
     assert CraftParams.from_mapping({"gamma": 0.04}).gamma == 0.04
+
+
+def test_a_point_along_the_cable_and_its_direction_across_coincident_nodes():
+    nodes = np.array([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0], [0.1, 0.1]])
+    p, t = cable_point(nodes, 0.05)
+    np.testing.assert_allclose(p, [0.05, 0.0])
+    np.testing.assert_allclose(t, [1.0, 0.0])
+    p, t = cable_point(nodes, 0.15)
+    np.testing.assert_allclose(p, [0.1, 0.05])
+    np.testing.assert_allclose(t, [0.0, 1.0])
+    # at the start, on a node doubled: the direction of the first segment with a length
+    p, t = cable_point(nodes, 0.0)
+    np.testing.assert_allclose(p, [0.0, 0.0])
+    np.testing.assert_allclose(t, [1.0, 0.0])
+    with pytest.raises(ValueError, match="shorter than a grasp"):
+        cable_point(nodes, 0.25)
