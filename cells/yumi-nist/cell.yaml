@@ -64,6 +64,9 @@ board:
   # job's cable must be long enough for the route plus the arc r * |turn| it wraps around
   # each peg and C-clip.
   peg_radius_m: 0.010
+  # The plate reaches this far beyond the outermost holes; MOTORCYCLE's slide may
+  # pass over it (a waypoint 30 mm beside a fixture in an outer hole lies there).
+  rim_m: 0.020
   # The routing difficulty score S of the CRAFT paper, eq. 8, with the values of its
   # Sec. V-1 ("Fixture Routing Difficulty Metric"):
   #   S = w1 (N_u + eta N_b) / N + w2 (sum of turning angles) / theta_max

@@ -129,6 +129,88 @@ def _stream(
     return qs
 
 
+_BOW_CHECK_RAD = 0.05
+"""Joint step (sum over the joints) [rad] from which an interval's midpoint is checked.
+
+Below it the tool strays less than 0.1 mm from the chord between two samples on every
+example; above it a wrist swinging through a near-singular stretch can stray by
+millimetres."""
+
+_BOW_ROUNDS = 3
+"""How many times an interval may be halved to bring its midpoint onto the path."""
+
+
+def _unbowed(
+    cell: cells.Cell,
+    arms: dict[str, ArmModel],
+    paths: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    budget_m: float,
+    ik: IKOptions,
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Key-following joint paths with samples added where they bow off the tool path.
+
+    The timed stream moves the joints smoothly from sample to sample, so between two
+    samples the tool follows the joints' chord, not the planned line. Where a large
+    joint step (:data:`_BOW_CHECK_RAD`) takes the tool at the chord's midpoint more
+    than ``budget_m`` off the midpoint of the planned samples, the interval is halved:
+    a sample at the middle pose (position halfway, orientation the normalised mean),
+    solved from the joints' midpoint, for every arm of the step at once so that their
+    samples stay paired. Up to :data:`_BOW_ROUNDS` rounds; a midpoint IK that does not
+    converge leaves its interval (verification then reports the deviation).
+
+    Args:
+        cell: the cell (its tool frame).
+        arms: the arm models by name.
+        paths: per arm ``(p (n, 3) work [m], quat_xyzw (n, 4), q (n, dof) [rad])``, one
+            n for all.
+        budget_m: how far [m] a chord's midpoint may stray.
+        ik: the IK options.
+
+    Returns:
+        The paths, with the added samples (the same arrays when none was needed).
+    """
+    for _ in range(_BOW_ROUNDS):
+        split: np.ndarray | None = None
+        for a, (p, pts, qs) in paths.items():
+            step = np.abs(np.diff(qs, axis=0)).sum(axis=1)
+            check = np.flatnonzero(step > _BOW_CHECK_RAD)
+            if not check.size:
+                continue
+            T = tool_poses(cell, p[check] + 0.5 * (p[check + 1] - p[check]), pts[check])
+            mid_q = 0.5 * (qs[check] + qs[check + 1])
+            chord = arms[a].tool_positions(mid_q)
+            planned = T[:, :3, 3]
+            bad = check[np.linalg.norm(chord - planned, axis=1) > budget_m]
+            if bad.size:
+                split = np.zeros(len(qs) - 1, dtype=bool) if split is None else split
+                split[bad] = True
+        if split is None:
+            return paths
+        out = {}
+        idx = np.flatnonzero(split)
+        for a, (p, pts, qs) in paths.items():
+            p_mid = 0.5 * (p[idx] + p[idx + 1])
+            q0, q1 = pts[idx], pts[idx + 1]
+            q1 = np.where((np.einsum("ij,ij->i", q0, q1) < 0.0)[:, None], -q1, q1)
+            quat_mid = q0 + q1
+            quat_mid /= np.linalg.norm(quat_mid, axis=1, keepdims=True)
+            T = tool_poses(cell, p_mid, quat_mid)
+            data = arms[a].model.createData()
+            q_mid = np.empty((len(idx), qs.shape[1]))
+            for k, i in enumerate(idx):
+                seed = 0.5 * (qs[i] + qs[i + 1])
+                q_k, ok, _ = solve_pose(arms[a], T[k], seed, ik, data=data)
+                q_mid[k] = q_k if ok else seed
+            at = idx + 1
+            out[a] = (
+                np.insert(p, at, p_mid, axis=0),
+                np.insert(pts, at, quat_mid, axis=0),
+                np.insert(qs, at, q_mid, axis=0),
+            )
+        paths = out
+    return paths
+
+
 _FLIP = np.array([0.0, 0.0, 1.0, 0.0])  # yaw + 180 deg, [x, y, z, w]
 
 
@@ -722,7 +804,13 @@ def _compile_plan(
     _SAMPLES.clear()
     _BRANCHES.clear()
     ik = _IK_SLIDE if plan.planner == "motorcycle" else _IK_CRAFT
-    from compiler.pipeline import arm_limits, corner_tolerance, motion_params, plan_at
+    from compiler.pipeline import (
+        CORNER_SHARE,
+        arm_limits,
+        corner_tolerance,
+        motion_params,
+        plan_at,
+    )
 
     params = motion_params(cell)
     rate = params.rate_hz
@@ -751,6 +839,7 @@ def _compile_plan(
             n = len(next(iter(samples.values()))[0])
             q_paths = []
             moving = [a for a in ARMS if a in samples]
+            keyed: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
             for a in moving:
                 p, q_pt = samples[a]
                 where = [f"step {n_step} ({step.kind}, fixture {step.fixture}), arm {a}"] * n
@@ -819,8 +908,17 @@ def _compile_plan(
                         raise out from exc
                     along = True
                 # the planned tool path: the keys, or (a joint-space transit) its own FK
-                planned[a] = p @ Tbw[:3, :3].T + Tbw[:3, 3] if along else arms[a].tool_positions(qs)
+                if along:
+                    keyed[a] = (p, _flipped(q_pt) if flips[a] else q_pt, qs)
+                else:
+                    planned[a] = arms[a].tool_positions(qs)
                 q_paths.append(qs)
+            if keyed and len({len(v[0]) for v in keyed.values()}) == 1:
+                budget = (1.0 - CORNER_SHARE) * params.tool_tolerance_m
+                keyed = _unbowed(cell, arms, keyed, budget, ik)
+            for a, (p, _, qs) in keyed.items():
+                planned[a] = p @ Tbw[:3, :3].T + Tbw[:3, 3]
+                q_paths[moving.index(a)] = qs
             # arms that move together share one path parameter: bring them to one length
             n_all = max(len(qs) for qs in q_paths)
             q_paths = [_resampled(qs, n_all) for qs in q_paths]

@@ -79,6 +79,7 @@ __all__ = [
     "astar",
     "candidate_waypoints",
     "choose_waypoint",
+    "clear_waypoint",
     "inputs_from_job",
     "path_length",
     "plan_route",
@@ -400,6 +401,70 @@ def wrap_arc(
     return tuple((entry + step * k) % 4 for k in range(n_steps + 1))
 
 
+_NUDGE_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0)
+"""Turns of a blocked waypoint about its fixture, tried nearest first [deg]."""
+
+
+def clear_waypoint(
+    p: np.ndarray,
+    centre: np.ndarray,
+    others: np.ndarray,
+    keep_out_m: float,
+    grid: GridSpec,
+) -> np.ndarray:
+    """A waypoint moved, if need be, off another fixture's keep-out and onto the grid (ours).
+
+    The paper's candidate ``p`` lies a fixed offset from its fixture's ``centre``; on a
+    crowded board it can fall inside a neighbour's keep-out, and at the board's edge
+    off the grid, where A* cannot start or end. Such a waypoint is moved to the
+    nearest point that is clear: first nearer to its own fixture along the same ray
+    (down to just outside the fixture's own keep-out), then turned about the fixture
+    by up to 45 degrees either way (:data:`_NUDGE_DEG`), so that it stays in the
+    candidate's quadrant and the cable passes the fixture on the same side.
+
+    Args:
+        p: the candidate (2,) [m].
+        centre: its fixture's centre (2,) [m].
+        others: the centres of the fixtures A* keeps out of on the legs that start or
+            end at ``p`` (K, 2) [m], ``centre`` not among them.
+        keep_out_m: the keep-out radius [m].
+        grid: the A* grid.
+
+    Returns:
+        ``p`` itself when it is clear; otherwise the first clear point in the order
+        above, or ``p`` when none is (A* then names the conflict).
+    """
+    p, c = _xy(p, "p"), _xy(centre, "centre")
+    others = _obstacles(others)
+
+    def clear(q: np.ndarray) -> bool:
+        if not grid.contains(q):
+            return False
+        return not len(others) or bool(np.min(np.linalg.norm(others - q, axis=1)) >= keep_out_m)
+
+    if clear(p):
+        return p
+    ray = p - c
+    offset = float(np.linalg.norm(ray))
+    if offset <= keep_out_m:
+        return p
+    least = keep_out_m + 0.5 * grid.pitch
+    radii = [offset]
+    r = offset - 0.5 * grid.pitch
+    while r >= least - _TOL_M:
+        radii.append(r)
+        r -= 0.5 * grid.pitch
+    for turn in _NUDGE_DEG:
+        a = math.radians(turn)
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        u = rot @ (ray / offset)
+        for radius in radii:
+            q = c + radius * u
+            if clear(q):
+                return q
+    return p
+
+
 # --------------------------------------------------------------------------- A*
 
 
@@ -708,7 +773,8 @@ def plan_route(
 
     The leader starts at the connector's centre; each signed entry adds its
     :func:`wrap_arc` (which holds :func:`choose_waypoint`'s pick for a wrap with the
-    turn), each unsigned one its centre, and a run-out point ``waypoint_offset_m``
+    turn; a candidate in another fixture's keep-out or off the grid is moved by
+    :func:`clear_waypoint`), each unsigned one its centre, and a run-out point ``waypoint_offset_m``
     on past the last waypoint keeps the last fixture beside the cable rather than at
     its end. Consecutive waypoints are joined by :func:`astar` on the grid around
     the keep-out of every fixture except an unsigned one whose centre the leg starts
@@ -738,8 +804,10 @@ def plan_route(
         p_prev = p_fix[entries[k - 1][0]]
         p_next = p_fix[entries[k + 1][0]] if k + 1 < len(entries) else None
         cands = candidate_waypoints(p_fix[i], offset)
+        others = p_fix[[f for f in range(n_fix) if f != i]]
         for idx in wrap_arc(p_prev, p_fix[i], p_next, sign):
-            wps.append((cands[idx], k, idx, -1))
+            wp = clear_waypoint(cands[idx], p_fix[i], others, params.keep_out_m, grid)
+            wps.append((wp, k, idx, -1))
     last_k = len(entries) - 1
     i_last, s_last = entries[last_k]
     if s_last == 0:

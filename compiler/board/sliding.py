@@ -88,7 +88,8 @@ def slide_route(
 ) -> MotorcycleRoute:
     """The job's slide route in the work frame, with the planner's parameters."""
     mp = motorcycle_params(cell) if params is None else params
-    area = BoardArea.from_board(Board.from_cell(cell))
+    board = Board.from_cell(cell)
+    area = BoardArea.from_board(board, margin_m=board.rim_m)  # the plate, rim included
     fixtures_xy, routing, types = inputs_from_job(job)
     leader = default_leader(job) if leader is None else leader
     return plan_route(

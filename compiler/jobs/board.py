@@ -51,6 +51,9 @@ DEFAULT_CLEARANCE_M = 0.02
 DEFAULT_PEG_RADIUS_M = 0.01
 """Peg radius [m] of a board that names no ``peg_radius_m``."""
 
+DEFAULT_RIM_M = 0.02
+"""Plate beyond the outermost holes [m] of a board that names no ``rim_m``."""
+
 _TOP_KEYS = (
     "kind",
     "id",
@@ -82,6 +85,9 @@ class Board:
         pitch_m: hole spacing [m].
         clearance_m: least distance between two fixtures' centres [m].
         peg_radius_m: outer radius of a peg (and C-clip) [m].
+        rim_m: how far the plate reaches beyond the outermost holes [m]; a gripper
+            may slide the cable over it (MOTORCYCLE's waypoints round a fixture in
+            the outermost holes lie there).
     """
 
     cell: str
@@ -90,6 +96,7 @@ class Board:
     pitch_m: float
     clearance_m: float = DEFAULT_CLEARANCE_M
     peg_radius_m: float = DEFAULT_PEG_RADIUS_M
+    rim_m: float = DEFAULT_RIM_M
 
     @classmethod
     def from_cell(cls, cell: cells.Cell) -> Board:
@@ -141,6 +148,7 @@ class Board:
             pitch_m=length("pitch_m", None, allow_zero=False),
             clearance_m=length("clearance_m", DEFAULT_CLEARANCE_M, allow_zero=True),
             peg_radius_m=length("peg_radius_m", DEFAULT_PEG_RADIUS_M, allow_zero=True),
+            rim_m=length("rim_m", DEFAULT_RIM_M, allow_zero=True),
         )
 
     def contains(self, column: int, row: int) -> bool:

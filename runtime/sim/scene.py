@@ -35,6 +35,7 @@ from scipy.spatial.transform import Rotation
 import cells
 from compiler.errors import SimError
 from compiler.jobs import BoardJob, PathJob
+from compiler.jobs.board import Board
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.model import load_arms, model_file
 from runtime.sim.cable import Obstacle, beside_route, ramp_m, start_curve
@@ -730,12 +731,12 @@ def build_scene(
     fixtures_xml = [_fixture_xml(f, Tbw, d, fingers) for f in fixtures]
     board_xml = ""
     if isinstance(job, BoardJob):
-        board = cell.section("board")
-        pitch = float(board.get("pitch_m", 0.01))
-        w = (int(board.get("columns", 30)) - 1) * pitch
-        h = (int(board.get("rows", 40)) - 1) * pitch
+        board = Board.from_cell(cell)
+        w = (board.columns - 1) * board.pitch_m
+        h = (board.rows - 1) * board.pitch_m
         c = Tbw[:3, :3] @ np.array([w / 2, h / 2, -0.003]) + Tbw[:3, 3]  # top 0.5 mm up
-        board_xml = f"<geom {_attrs(name='board', type='box', pos=c, size=[w / 2 + 0.02, h / 2 + 0.02, 0.0035], material='board', contype='0', conaffinity='0')}/>"
+        rim = board.rim_m
+        board_xml = f"<geom {_attrs(name='board', type='box', pos=c, size=[w / 2 + rim, h / 2 + rim, 0.0035], material='board', contype='0', conaffinity='0')}/>"
     else:
         # the switchgear track the clamps snap into, along the path's bounding box
         xy = np.array([p.xyz[:2] for p in job.points])

@@ -244,3 +244,78 @@ def test_steps_timed_in_a_batch_each_get_their_stream_and_a_failure_names_its_st
     bad.holding = False
     with pytest.raises(PlanError, match=r"^step 7 \(lay\): time parameterization: q_path"):
         board_compile._timed([good[0], later, bad, good[1]], params)
+
+
+def _work_samples(arm_name: str, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The work-frame positions and point-frame quaternions of an arm's joint samples."""
+    from scipy.spatial.transform import Rotation
+
+    from compiler.kinematics.frames import T_base_work
+
+    Tbw = T_base_work(CELL)
+    T = np.array([ARMS[arm_name].fk(q) for q in qs])
+    p = (T[:, :3, 3] - Tbw[:3, 3]) @ Tbw[:3, :3]
+    R_point_tool = Rotation.from_quat(CELL.quat_xyzw_point_tool)
+    R_work_tool = Rotation.from_matrix(Tbw[:3, :3].T @ T[:, :3, :3])
+    return p, (R_work_tool * R_point_tool.inv()).as_quat()
+
+
+def test_samples_are_added_where_the_joints_bow_off_the_tool_path():
+    arm = ARMS["left"]
+    q0 = np.array(CELL.data["arms"]["left"]["home_rad"], dtype=float)
+    q1 = q0.copy()
+    q1[0] += 0.3  # the base turns: the tool sweeps an arc, its chord's midpoint is off the line
+    qs = np.array([q0, q1])
+    p, quat = _work_samples("left", qs)
+    chord = arm.tool_positions(0.5 * (qs[:1] + qs[1:]))[0]
+    line = 0.5 * (arm.fk(q0)[:3, 3] + arm.fk(q1)[:3, 3])
+    assert np.linalg.norm(chord - line) > 0.002
+    budget = 0.0005
+    ik = board_compile._IK_CRAFT
+    out = board_compile._unbowed(CELL, ARMS, {"left": (p, quat, qs)}, budget, ik)
+    p2, quat2, qs2 = out["left"]
+    assert len(qs2) > 2 and len(p2) == len(quat2) == len(qs2)
+    np.testing.assert_array_equal(qs2[[0, -1]], qs)  # the ends stay
+    # every added sample reaches its pose: on the straight line between the ends
+    T = np.array([arm.fk(q) for q in qs2])
+    from compiler.kinematics.frames import T_base_work
+
+    Tbw = T_base_work(CELL)
+    np.testing.assert_allclose(T[:, :3, 3], p2 @ Tbw[:3, :3].T + Tbw[:3, 3], atol=1e-6)
+    # and no chord's midpoint now strays more than the budget
+    mids = arm.tool_positions(0.5 * (qs2[1:] + qs2[:-1]))
+    lines = 0.5 * (T[1:, :3, 3] + T[:-1, :3, 3])
+    assert np.linalg.norm(mids - lines, axis=1).max() <= budget
+    # a path that does not bow comes back as it is
+    same = {"left": (p2, quat2, qs2)}
+    assert board_compile._unbowed(CELL, ARMS, same, budget, ik) is same
+
+
+def test_a_board_whose_wrist_swings_between_samples_compiles_within_the_tool_tolerance():
+    # a random layout (clips along a diagonal, a C-clip and a peg at the board's side):
+    # a unimanual step's wrist swung 0.2 rad between two samples, taking the tool
+    # 1.01 mm off its path between them; the compile now adds samples there
+    from compiler.pipeline import cell_checks
+    from compiler.verify import verify
+
+    grids = [[7, 7], [8, 2], [14, 4], [21, 8], [28, 13], [21, 17], [28, 19], [26, 25]]
+    types = ["connector", "uclip", "yclip", "uclip", "cclip", "peg", "yclip", "connector"]
+    yaws = {1: -23.0, 2: 25.0, 3: 33.0, 6: 58.0}
+    job = jobs.parse_board_job(
+        {
+            "kind": "board",
+            "id": "WRIST",
+            "cell": "yumi-nist",
+            "planner": "craft",
+            "cable": {"length_m": 3.5, "diameter_mm": 5.0},
+            "fixtures": [
+                {"id": i, "type": t, "grid": g, **({"yaw_deg": yaws[i]} if i in yaws else {})}
+                for i, (g, t) in enumerate(zip(grids, types, strict=True))
+            ],
+            "routing": list(range(8)),
+        }
+    )
+    program = compile_board_job(job, CELL)
+    limits, fk = cell_checks(CELL)
+    report = verify(program, limits, fk)
+    assert report.ok, report.to_json()

@@ -24,6 +24,7 @@ from compiler.board.motorcycle import (
     astar,
     candidate_waypoints,
     choose_waypoint,
+    clear_waypoint,
     inputs_from_job,
     path_length,
     plan_route,
@@ -484,13 +485,47 @@ def test_plan_route_rejects_bad_routings(routing, types, match):
         plan_route(FIXTURES, routing, types, MotorcycleParams(), AREA)
 
 
-def test_plan_route_waypoint_in_another_keep_out():
-    # the peg's clockwise waypoint (+y of it) lies 5 mm from a second peg
+GRID = GridSpec.covering(AREA.lo, AREA.hi, AREA.pitch_m)
+
+
+def test_clear_waypoint_keeps_a_clear_one_and_moves_a_blocked_one_least():
+    centre = np.array([0.20, 0.10])
+    nominal = centre + [0.0, OFFSET]  # +y of the fixture
+    far = np.array([[0.0, 0.3]])
+    np.testing.assert_array_equal(clear_waypoint(nominal, centre, far, 0.015, GRID), nominal)
+    # a neighbour 5 mm past the candidate: moved in along the ray, just clear of it
+    moved = clear_waypoint(nominal, centre, [[0.20, 0.135]], 0.015, GRID)
+    np.testing.assert_allclose(moved, [0.20, 0.12], atol=1e-12)
+    # a neighbour 25 mm ahead blocks the whole ray: turned off it, within its quadrant
+    others = np.array([[0.20, 0.125]])
+    moved = clear_waypoint(nominal, centre, others, 0.015, GRID)
+    assert np.linalg.norm(others - moved, axis=1).min() >= 0.015
+    assert 0.015 < np.linalg.norm(moved - centre) <= OFFSET + 1e-12
+    v = moved - centre
+    assert abs(math.degrees(math.atan2(v[0], v[1]))) <= 45.0 + 1e-9  # off +y by at most 45 deg
+    # off the grid with no clear point in reach: left for A* to report
+    edge = np.array([0.05, 0.0])
+    off = edge + [0.0, -OFFSET]
+    np.testing.assert_array_equal(clear_waypoint(off, edge, np.zeros((0, 2)), 0.015, GRID), off)
+
+
+def test_plan_route_moves_a_waypoint_out_of_another_keep_out():
+    # the peg's clockwise waypoint (+y of it) lies 5 mm from a second peg: it moves in
     fixtures = np.array([[0.03, 0.10], [0.20, 0.10], [0.20, 0.135]])
+    types = ["connector", "peg", "peg"]
+    route = plan_route(fixtures, [(0, 0), (1, 1)], types, MotorcycleParams(), AREA)
+    np.testing.assert_allclose(route.waypoints_xy[1], [0.20, 0.12], atol=1e-12)
+    assert np.linalg.norm(route.leader_xy - fixtures[2], axis=1).min() >= 0.015 - 1e-9
+    state = sign_vector(resample(route.cable_xy, 0.005), fixtures[:2], radius_m=OFFSET + 0.005)
+    assert state.realises([(0, 0), (1, 1)]), [str(m) for m in state.mismatches([(0, 0), (1, 1)])]
+
+
+def test_plan_route_waypoint_boxed_in_by_other_keep_outs():
+    # three pegs round the clockwise candidate leave no point in its quadrant clear
+    fixtures = np.array([[0.03, 0.10], [0.20, 0.10], [0.20, 0.125], [0.225, 0.115], [0.175, 0.115]])
+    types = ["connector", "peg", "peg", "peg", "peg"]
     with pytest.raises(NoPathError, match=r"leg 0.*goal .* inside the keep-out"):
-        plan_route(
-            fixtures, [(0, 0), (1, 1)], ["connector", "peg", "peg"], MotorcycleParams(), AREA
-        )
+        plan_route(fixtures, [(0, 0), (1, 1)], types, MotorcycleParams(), AREA)
 
 
 def test_plan_route_from_a_board_job():

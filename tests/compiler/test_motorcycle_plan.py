@@ -166,6 +166,46 @@ def test_cell_section_overrides_the_slide_defaults():
         motorcycle_params(dataclasses.replace(CELL, data=data))
 
 
+def _rim_job() -> jobs.BoardJob:
+    """A peg in the board's first row, wrapped so that its waypoint lies beyond it."""
+    return jobs.parse_board_job(
+        {
+            "kind": "board",
+            "id": "MC-RIM",
+            "cell": "yumi-nist",
+            "planner": "motorcycle",
+            "cable": {"length_m": 2.0, "diameter_mm": 5.0},
+            "fixtures": [
+                {"id": 0, "type": "connector", "grid": [5, 4]},
+                {"id": 1, "type": "peg", "grid": [13, 1]},
+                {"id": 2, "type": "connector", "grid": [21, 4]},
+            ],
+            "routing": [0, -1, 2],  # counter-clockwise: the cable passes the peg at -y
+        }
+    )
+
+
+def test_the_slide_may_pass_over_the_boards_rim():
+    board = Board.from_cell(CELL)
+    assert board.rim_m == pytest.approx(0.02)
+    job = _rim_job()
+    route = slide_route(job, CELL)
+    # the waypoint 30 mm beside the peg would lie 10 mm past the plate: it moves in
+    assert -board.rim_m - 1e-9 <= route.leader_xy[:, 1].min() < 0.0
+    np.testing.assert_allclose(route.waypoints_xy[1], [0.12, -0.02], atol=1e-9)
+    program = compile_board_job(job, CELL)
+    limits, fk = cell_checks(CELL)
+    assert verify(program, limits, fk).ok
+    # a board without a rim leaves the waypoint nowhere to go
+    data = dict(CELL.data)
+    data["board"] = {**CELL.data["board"], "rim_m": 0.0}
+    with pytest.raises(PlanError, match="off the grid"):
+        slide_route(job, dataclasses.replace(CELL, data=data))
+    data["board"] = {**CELL.data["board"], "rim_m": -0.01}
+    with pytest.raises(cells.CellError, match=r"board\.rim_m"):
+        Board.from_cell(dataclasses.replace(CELL, data=data))
+
+
 def _polyline_distance(xy: np.ndarray, nodes: np.ndarray) -> float:
     a, b = nodes[:-1], nodes[1:]
     ab = b - a
