@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 import cells
 from compiler.errors import PlanError, WireloomError
@@ -166,9 +167,29 @@ def _start(job: PathJob, op: Operation, cur: _Cursor, params: TrajectoryParams) 
     return Keys("start", cur.p[None, :].copy(), cur.q[None, :].copy())
 
 
+_TURN_CLEAR_RAD = np.radians(30.0)
+"""A move that turns the gripper more than this right after a fixture first clears it."""
+
+
 def _move(job: PathJob, op: Operation, cur: _Cursor, params: TrajectoryParams) -> Keys:
+    """A straight move to the point, turning the gripper to its heading on the way.
+
+    Turning about the tool point swings the fingers' rear end round it, half a finger
+    length behind; right after a fixture (a U-clip's overshoot, a clamp's) that end is
+    still beside the fixture. A turn of more than :data:`_TURN_CLEAR_RAD` there is
+    made after the fingers have gone ``finger_half_length_m`` further on their
+    heading, so the rear end sweeps round a point a whole finger length clear (ours).
+    """
     point = _point(job, op)
     q = _heading_quat(point, point.xyz - cur.p, cur.q)
+    index = op.indices[0]
+    behind = job.points[index - 1].label if index > 0 else ""
+    heading = Rotation.from_quat(cur.q).apply([1.0, 0.0, 0.0])
+    heading[2] = 0.0
+    turn = Rotation.from_quat(q) * Rotation.from_quat(cur.q).inv()
+    if behind in _FIXTURE_LABELS and turn.magnitude() > _TURN_CLEAR_RAD:
+        ahead = cur.p + params.finger_half_length_m * heading / np.linalg.norm(heading)
+        return Keys(op.kind, np.stack([cur.p, ahead, point.xyz]), np.stack([cur.q, cur.q, q]))
     return linear(op.kind, cur.p, cur.q, point.xyz, q)
 
 

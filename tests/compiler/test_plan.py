@@ -184,3 +184,34 @@ def test_no_room_before_the_next_fixture_names_job_point_and_field():
     assert err.value.job == "TIGHT-1" and err.value.item == "point 1"
     assert err.value.field == "overshoot_m"
     assert "job TIGHT-1: point 1: overshoot_m: point 2 is 0.030 m ahead" in str(err.value)
+
+
+def test_a_sharp_turn_right_after_a_fixture_goes_on_a_finger_length_first():
+    from scipy.spatial.transform import Rotation
+
+    # a U-clip, then the end 90 deg to the left: the fingers' rear end is beside the clip
+    job = _job(
+        [("start", [0.02, 0.38, 0.08]), ("uclip", [0.20, 0.38, 0.08]), ("end", [0.23, 0.48, 0.08])]
+    )
+    plan = build_plan(job, CELL)
+    clip, end = plan.trajectories[-2], plan.trajectories[-1]
+    assert end.kind == "end" and len(end.p) == 3
+    np.testing.assert_allclose(end.p[0], clip.p[-1])
+    half = plan.params.finger_half_length_m
+    np.testing.assert_allclose(end.p[1], clip.p[-1] + [half, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(end.q[1], end.q[0])  # it turns only after
+    assert Rotation.from_quat(end.q[2]).as_euler("zyx")[0] > math.radians(60)
+    # a gentle turn, or a sharp one with no fixture just behind, goes straight there
+    gentle = build_plan(
+        _job(
+            [
+                ("start", [0.02, 0.38, 0.08]),
+                ("uclip", [0.20, 0.38, 0.08]),
+                ("end", [0.30, 0.40, 0.08]),
+            ]
+        ),
+        CELL,
+    )
+    assert len(gentle.trajectories[-1].p) == 2
+    free = build_plan(_job([("start", [0.02, 0.38, 0.08]), ("end", [0.02, 0.48, 0.08])]), CELL)
+    assert len(free.trajectories[-1].p) == 2

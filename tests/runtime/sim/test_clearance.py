@@ -74,10 +74,7 @@ def _top(f: SceneFixture, d: float) -> float:
     return f.height_m + 0.5 * d + LIP_M if f.type == "clamp" else f.height_m
 
 
-KNOWN = {
-    "04-zigzag-vias": "the end move turns the fingers about the tool point right after "
-    "the U-clip's overshoot: their rear end sweeps 2.8 mm from the clip's wall",
-}
+KNOWN: dict[str, str] = {}  # example stem: why its fingers come too near (a strict xfail)
 
 
 @pytest.mark.parametrize(
