@@ -155,8 +155,8 @@ def _unbowed(
     than ``budget_m`` off the midpoint of the planned samples, the interval is halved:
     a sample at the middle pose (position halfway, orientation the normalised mean),
     solved from the joints' midpoint, for every arm of the step at once so that their
-    samples stay paired. Up to :data:`_BOW_ROUNDS` rounds; a midpoint IK that does not
-    converge leaves its interval (verification then reports the deviation).
+    samples stay paired. Up to :data:`_BOW_ROUNDS` rounds; a middle pose whose IK does
+    not converge takes the joints' midpoint (verification then reports the deviation).
 
     Args:
         cell: the cell (its tool frame).

@@ -774,12 +774,12 @@ def plan_route(
     The leader starts at the connector's centre; each signed entry adds its
     :func:`wrap_arc` (which holds :func:`choose_waypoint`'s pick for a wrap with the
     turn; a candidate in another fixture's keep-out or off the grid is moved by
-    :func:`clear_waypoint`), each unsigned one its centre, and a run-out point ``waypoint_offset_m``
-    on past the last waypoint keeps the last fixture beside the cable rather than at
-    its end. Consecutive waypoints are joined by :func:`astar` on the grid around
-    the keep-out of every fixture except an unsigned one whose centre the leg starts
-    or ends at (a signed fixture's own waypoints lie outside its keep-out, so it
-    stays an obstacle and no leg cuts through the fixture it wraps), then
+    :func:`clear_waypoint`), each unsigned one its centre, and a run-out point
+    ``waypoint_offset_m`` on past the last waypoint keeps the last fixture beside the
+    cable rather than at its end. Consecutive waypoints are joined by :func:`astar`
+    on the grid around the keep-out of every fixture except an unsigned one whose
+    centre the leg starts or ends at (a signed fixture's own waypoints lie outside its
+    keep-out, so it stays an obstacle and no leg cuts through the fixture it wraps), then
     :func:`shortcut` when ``params.shortcut``.
 
     Raises:
