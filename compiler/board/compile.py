@@ -546,6 +546,15 @@ def _samples_of(
     return out
 
 
+@dataclass(frozen=True)
+class _Stuck:
+    """Where a lookahead stopped: the step of the plan it could not make, and why."""
+
+    n_step: int
+    step: Step
+    error: UnreachableError
+
+
 def _lookahead(
     plan: BoardPlan,
     n_step: int,
@@ -557,14 +566,15 @@ def _lookahead(
     step_m: float,
     step_rad: float,
     ik: IKOptions = _IK_CRAFT,
-) -> float | None:
+) -> float | _Stuck:
     """Whether an arm that grasps with this yaw reaches all its steps until it releases.
 
-    Returns the joint-range score at the release (lower is better), or None.
+    Returns the joint-range score at the release (lower is better), or where it got
+    stuck.
     """
     q = q0
     closed = False
-    for step in plan.steps[n_step + 1 :]:
+    for k, step in enumerate(plan.steps[n_step + 1 :], start=n_step + 1):
         keys = step.moves.get(arm_name)
         if keys is not None and not closed and step.kind in _TRANSITS:
             break  # the gripper is open again: the yaw is free again
@@ -582,9 +592,37 @@ def _lookahead(
                 q = _first_way(arm, cell, p, pts, q, ["lookahead"] * len(p), ik)[0][-1]
             else:
                 q = _stream(arm, tool_poses(cell, p, pts), q, ik)[-1]
-        except UnreachableError:
-            return None
+        except UnreachableError as exc:
+            return _Stuck(k, step, exc)
     return _score(arm, q)
+
+
+def _no_way(
+    where: str,
+    arm_name: str,
+    stuck: _Stuck | None,
+    step_m: float,
+    step_rad: float,
+) -> UnreachableError:
+    """The error when no way of a transit carries the arm on until it lets go.
+
+    A MOTORCYCLE follower's slide out of reach is :class:`_FollowerOutOfReach`, so that
+    the compile puts that stretch on the fallback and plans again; otherwise the
+    message names the step the furthest lookahead could not make.
+    """
+    if stuck is None:
+        return UnreachableError(f"{where}: no yaw of the gripper reaches the step")
+    step, sample = stuck.step, stuck.error.sample
+    if step.kind == "slide" and arm_name != step.leader and sample is not None:
+        out = _FollowerOutOfReach(
+            f"{where}: the follower's slide in step {stuck.n_step} is out of its reach"
+        )
+        out.where_xy = _step_samples(step, step_m, step_rad)[arm_name][0][sample, :2]
+        return out
+    return UnreachableError(
+        f"{where}: no yaw of the gripper carries the arm on until it lets go: "
+        f"step {stuck.n_step} ({step.kind}, fixture {step.fixture}) is out of its reach"
+    )
 
 
 def _start(cell: cells.Cell) -> dict[str, np.ndarray]:
@@ -850,6 +888,7 @@ def _compile_plan(
                     # the keys themselves (either yaw) and joint-space moves to other IK
                     # branches; when none carries the arm through, a wider search
                     chosen = None
+                    stuck: _Stuck | None = None
                     searches = {
                         flip: _transit_ways(
                             arms[a], cell, p, _flipped(q_pt) if flip else q_pt, q_cur[a], where, ik
@@ -881,15 +920,15 @@ def _compile_plan(
                                 step_rad,
                                 ik,
                             )
-                            if ahead is not None:
+                            if not isinstance(ahead, _Stuck):
                                 chosen = (flip, way)
                                 break
+                            if stuck is None or ahead.n_step > stuck.n_step:
+                                stuck = ahead  # the furthest any way got
                         if chosen is not None:
                             break
                     if chosen is None:
-                        raise UnreachableError(
-                            f"{where[0]}: no yaw of the gripper reaches the step"
-                        )
+                        raise _no_way(where[0], a, stuck, step_m, step_rad)
                     flips[a], way = chosen
                     qs, along = way.path(), way.along
                     assert qs is not None

@@ -319,3 +319,59 @@ def test_a_board_whose_wrist_swings_between_samples_compiles_within_the_tool_tol
     limits, fk = cell_checks(CELL)
     report = verify(program, limits, fk)
     assert report.ok, report.to_json()
+
+
+def test_a_transit_no_way_carries_on_names_the_step_out_of_reach():
+    # MOTORCYCLE from the board's near right-hand part: the initial grasp is in reach,
+    # but from either leader, every IK branch of the first grasp runs out of reach in
+    # the slide; the error names that step rather than the grasp alone
+    from compiler.kinematics.ik import UnreachableError
+
+    job = jobs.parse_board_job(
+        {
+            "kind": "board",
+            "id": "NEAR",
+            "cell": "yumi-nist",
+            "planner": "motorcycle",
+            "cable": {"length_m": 3.5, "diameter_mm": 5.0},
+            "fixtures": [
+                {"id": 0, "type": "connector", "grid": [8, 7]},
+                {"id": 1, "type": "peg", "grid": [13, 6]},
+                {"id": 2, "type": "peg", "grid": [14, 14]},
+                {"id": 3, "type": "cclip", "grid": [20, 17]},
+                {"id": 4, "type": "connector", "grid": [26, 18]},
+            ],
+            "routing": [0, -1, 2, -3, 4],
+        }
+    )
+    with pytest.raises(UnreachableError) as err:
+        compile_board_job(job, CELL)
+    assert err.value.reason.startswith("step 0 (approach, fixture 0), arm ")
+    assert "no yaw of the gripper carries the arm on until it lets go: step " in err.value.reason
+    assert "(slide, fixture " in err.value.reason and err.value.reason.endswith("out of its reach")
+
+
+def test_a_follower_whose_slide_is_out_of_reach_ahead_is_put_on_the_fallback():
+    from compiler.board.craft import ArmKeys, Step
+    from compiler.kinematics.ik import UnreachableError
+
+    keys = ArmKeys(p=np.array([[0.10, 0.10, 0.04], [0.20, 0.10, 0.04]]), yaw=np.zeros(2))
+    slide = Step("slide", 3, {"right": keys, "left": keys}, leader="right", sync=True)
+    exc = UnreachableError("sample 4: tool pose out of reach")
+    exc.sample = 4
+    stuck = board_compile._Stuck(5, slide, exc)
+    out = board_compile._no_way(
+        "step 0 (approach, fixture 0), arm left", "left", stuck, 0.005, 0.05
+    )
+    assert isinstance(out, board_compile._FollowerOutOfReach)
+    np.testing.assert_allclose(out.where_xy, [0.12, 0.10], atol=1e-9)  # sample 4 at 5 mm steps
+    # the leader's own slide, or any other step, is named instead
+    out = board_compile._no_way(
+        "step 0 (approach, fixture 0), arm right", "right", stuck, 0.005, 0.05
+    )
+    assert not isinstance(out, board_compile._FollowerOutOfReach)
+    assert out.reason.endswith("step 5 (slide, fixture 3) is out of its reach")
+    none = board_compile._no_way(
+        "step 0 (approach, fixture 0), arm right", "right", None, 0.005, 0.05
+    )
+    assert none.reason.endswith("no yaw of the gripper reaches the step")
