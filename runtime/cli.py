@@ -526,6 +526,11 @@ def _run_sim(
                 f"{tension['drops']} drop(s); wrench estimate rms error "
                 f"{summary['wrench_estimate']['rms_error_N']:.2f} N"
             )
+            if tension.get("at_widest_opening") is not None:
+                typer.echo(
+                    f"  the PID's opening at its widest {100 * tension['at_widest_opening']:.0f} %"
+                    f", at its narrowest {100 * tension['at_narrowest_opening']:.0f} % of that time"
+                )
         if report is not None:
             typer.echo(f"report -> {report}")
         if trial.video is not None:

@@ -10,7 +10,10 @@ between pads sticks and slips vertex by vertex at the simulator's step.
 
 Only ticks where the program turns tension control on count. The cable has left a
 gripper when it has held it and then touches neither finger for
-:data:`DROP_S` in a row.
+:data:`DROP_S` in a row. ``at_widest_opening`` and ``at_narrowest_opening`` are the
+fractions of the controlled ticks at which the PID's opening sat at an end of its
+range: at the widest it cannot loosen the grip further, so a tension still above the
+set-point there is not the controller's to remove.
 """
 
 from __future__ import annotations
@@ -59,6 +62,12 @@ def _drops(holding: np.ndarray, active: np.ndarray, n: int) -> int:
     return drops
 
 
+def _share(ends: list[np.ndarray], end: int) -> float | None:
+    """The fraction of the PID's controlled ticks at one end of its range, or ``None``."""
+    every = np.concatenate(ends) if ends else np.zeros(0, dtype=int)
+    return round(float(np.mean(every == end)), 6) if every.size else None
+
+
 def tension_report(
     program: Program,
     grip_log: GripLog,
@@ -76,8 +85,10 @@ def tension_report(
 
     Returns:
         ``{"tension": {"setpoint_N", "rms_error_N", "within_20pct", "drops",
-        "controlled_s"}, "wrench_estimate": {"rms_error_N"}}``; the figures are
-        ``None`` when the program has no tension-controlled tick.
+        "controlled_s", "at_widest_opening", "at_narrowest_opening"},
+        "wrench_estimate": {"rms_error_N"}}``; the figures are ``None`` when the
+        program has no tension-controlled tick (the opening's, when the controllers
+        keep no opening trace).
     """
     samples = program.samples
     rows = [r for r in grip_log if 0 <= r[0] < samples]  # the program's ticks, not the stop's
@@ -91,6 +102,8 @@ def tension_report(
                 "within_20pct": None,
                 "drops": 0,
                 "controlled_s": 0.0,
+                "at_widest_opening": None,
+                "at_narrowest_opening": None,
             },
             "wrench_estimate": {"rms_error_N": None},
         }
@@ -99,6 +112,7 @@ def tension_report(
     estimate_errors: list[np.ndarray] = []
     setpoints: list[np.ndarray] = []
     drops = 0
+    ends: list[np.ndarray] = []  # per controlled PID tick: -1 narrowest, 1 widest, 0 between
     for ctrl in controllers:
         arm = ctrl.arm
         dirs = sliding_directions(program.tool_plan[arm])[ticks]
@@ -110,6 +124,12 @@ def tension_report(
         errors.append((truth - sp)[on])
         setpoints.append(sp[on])
         trace = ctrl.trace()
+        limits = getattr(ctrl, "limits", None)
+        if limits is not None and "opening_m" in trace and trace["t"].size:
+            w = trace["opening_m"][trace["active"]]
+            ends.append(
+                np.where(w >= limits.max_m - 1e-9, 1, np.where(w <= limits.min_m + 1e-9, -1, 0))
+            )
         if trace["t"].size:
             k = np.clip(np.round(trace["t"] * program.rate_hz).astype(int), 0, samples - 1)
             estimate = np.full(samples, np.nan)
@@ -127,6 +147,8 @@ def tension_report(
             "within_20pct": round(float(np.mean(within)), 6),
             "drops": int(drops),
             "controlled_s": round(float(np.count_nonzero(on)) / program.rate_hz, 6),
+            "at_widest_opening": _share(ends, 1),
+            "at_narrowest_opening": _share(ends, -1),
         },
         "wrench_estimate": {
             "rms_error_N": round(float(np.sqrt(np.mean(est**2))), 6) if est.size else None

@@ -153,4 +153,40 @@ def test_a_simulated_bench_run_reports_tension_and_the_estimate_error(bench):
     moving = np.count_nonzero(program.gripper["panda"] == program.gripper["panda"].min())
     assert 2.0 < tension["controlled_s"] < moving / program.rate_hz
     assert 0.0 <= tension["within_20pct"] <= 1.0 and tension["drops"] >= 0
+    widest, narrowest = tension["at_widest_opening"], tension["at_narrowest_opening"]
+    assert 0.0 <= widest <= 1.0 and 0.0 <= narrowest <= 1.0 and widest + narrowest <= 1.0
     assert estimate["rms_error_N"] is not None and np.isfinite(estimate["rms_error_N"])
+
+
+class _PIDTrace(_Trace):
+    """A stand-in that also keeps the PID's openings and range."""
+
+    def __init__(self, arm, t, estimate, opening, active, limits):
+        super().__init__(arm, t, estimate)
+        self.limits = limits
+        self._w, self._on = opening, active
+
+    def trace(self):
+        return {**super().trace(), "opening_m": self._w, "active": self._on}
+
+
+def test_the_tension_figures_count_time_the_pid_sat_at_an_end_of_its_range(bench):
+    from controllers.tension import OpeningLimits
+
+    _, _, program = bench
+    arm = "panda"
+    on = np.asarray(program.tension_active, dtype=bool)
+    idx = np.flatnonzero(on)
+    limits = OpeningLimits(0.0025, 0.0038)
+    opening = np.full(program.samples, 0.0032)
+    opening[idx[: len(idx) // 4]] = limits.max_m  # a quarter of the time at the widest
+    opening[idx[-len(idx) // 10 :]] = limits.min_m  # a tenth at the narrowest
+    opening[~on] = limits.max_m  # off: not counted
+    log = [(k, {arm: np.zeros(3)}, {arm: True}) for k in range(program.samples)]
+    fake = _PIDTrace(arm, program.t, np.zeros(program.samples), opening, on, limits)
+    tension = tension_report(program, log, [fake])["tension"]  # type: ignore[list-item]
+    assert tension["at_widest_opening"] == pytest.approx((len(idx) // 4) / len(idx), abs=1e-6)
+    assert tension["at_narrowest_opening"] == pytest.approx((len(idx) // 10) / len(idx), abs=1e-3)
+    # controllers that keep no openings: no figures
+    plain = tension_report(program, log, [_Trace(arm, program.t, np.zeros(program.samples))])
+    assert plain["tension"]["at_widest_opening"] is None
