@@ -148,7 +148,9 @@ sim:
   settle_s: 1.0
   contact_solref_s: 0.002
   cables:
-    default: {segment_m: 0.02, mass_per_m_kg: 0.03, young_Pa: 1.0e7, damping: 0.001, friction: 0.4}
+    # 10 mm nodes: the 30 mm pads hold three of them. With 20 mm nodes they held one or
+    # two, and the squeeze and friction jumped as a node entered or left the pads.
+    default: {segment_m: 0.01, mass_per_m_kg: 0.03, young_Pa: 1.0e7, damping: 0.001, friction: 0.4}
   gripper:
     kind: fingers
     length_m: 0.03          # finger pads along the cable; the 5x5 tactile array sits in their middle

@@ -19,7 +19,7 @@ import numpy as np
 
 from compiler.errors import SimError
 
-__all__ = ["Obstacle", "beside_route", "ramp_m", "start_curve"]
+__all__ = ["Obstacle", "at_equal_arc", "beside_route", "ramp_m", "start_curve"]
 
 
 @dataclass(frozen=True)
@@ -134,12 +134,15 @@ def ramp_m(offset_m: float) -> float:
     return max(2.0 * offset_m, 0.05)
 
 
-def _resample(curve: np.ndarray, step: float, nodes: int) -> np.ndarray:
-    """``nodes`` points at equal arc length ``step`` along a dense polyline (M, 2)."""
+def at_equal_arc(curve: np.ndarray, step: float, nodes: int) -> np.ndarray:
+    """``nodes`` points at equal arc length ``step`` along a polyline (M, 2 or 3) [m].
+
+    The points lie on the polyline, from its first point; past its end they stay at it.
+    """
     seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     s = np.arange(nodes) * step
-    return np.column_stack([np.interp(s, cum, curve[:, 0]), np.interp(s, cum, curve[:, 1])])
+    return np.column_stack([np.interp(s, cum, curve[:, k]) for k in range(curve.shape[1])])
 
 
 def beside_route(
@@ -223,4 +226,4 @@ def beside_route(
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1), 1e-12)[:, None]
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]]) * side
     curve = curve + (phase * fade)[:, None] * normal
-    return _resample(curve, length_m / (nodes - 1), nodes)
+    return at_equal_arc(curve, length_m / (nodes - 1), nodes)

@@ -38,7 +38,7 @@ from compiler.jobs import BoardJob, PathJob
 from compiler.jobs.board import Board
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.model import load_arms, model_file
-from runtime.sim.cable import Obstacle, beside_route, ramp_m, start_curve
+from runtime.sim.cable import Obstacle, at_equal_arc, beside_route, ramp_m, start_curve
 from runtime.sim.params import SimParams, sim_params
 
 __all__ = ["ArmHandles", "Scene", "SceneFixture", "build_scene"]
@@ -640,7 +640,9 @@ def _path_cable_start(
     z[: level + 1] = float(job.points[0].xyz[2])
     drop = min(drop, len(z) - level - 1)
     z[level : level + drop + 1] = np.linspace(float(job.points[0].xyz[2]), 0.5 * d, drop + 1)
-    return np.column_stack([xy, z])
+    # the drop's segments are longer than their run on the table: the nodes again at
+    # equal steps along the curve, so that the cable is the job's length
+    return at_equal_arc(np.column_stack([xy, z]), step, nodes)
 
 
 def build_scene(

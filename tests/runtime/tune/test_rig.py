@@ -45,11 +45,14 @@ def test_tension_rises_monotonically_with_grip_tightness(
 def test_closed_loop_with_the_cells_gains_beats_open_loop(
     slide: RigScenario, base: LoopConfig
 ) -> None:
-    # a set-point well below what the feedforward opening W_target gives
+    # a set-point well below what the feedforward opening W_target gives, and within the
+    # PID's reach: 30 % of the way from what the widest opening it may command gives
     open_trace = slide.evaluate(base, closed_loop=False)
     held, _ = _steady(open_trace)
-    setpoint = round(0.5 * held, 2)
-    assert setpoint > 0.3, held
+    widest = base.opening.limits(slide.diameter_m, 0.07).max_m
+    loosest, _ = _steady(slide.evaluate(base, closed_loop=False, opening_m=widest))
+    setpoint = round(loosest + 0.3 * (held - loosest), 2)
+    assert loosest < 0.8 * held and setpoint > 0.3, (held, loosest)
     scenario = dataclasses.replace(slide, setpoints=((0.0, setpoint),), duration_s=2.0)
     closed = scenario.evaluate(base).metrics()
     opened = scenario.evaluate(base, closed_loop=False).metrics()
