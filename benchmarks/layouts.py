@@ -115,9 +115,9 @@ def _reason(exc: WireloomError) -> str:
     text = exc.reason.split("\n")[0]
     text = re.sub(r"^.*?arm (left|right): ", "", text)  # "step 3 (approach, ...), arm left: "
     text = re.sub(r"^from routing entry .*?\): ", "", text)  # a MOTORCYCLE leg's entries
-    text = re.sub(r"\(.*?\)", "", text)  # positions, distances
+    text = re.sub(r"\((-?[\d.]+(, )?)+\)|\([\d.]+ m [<>] [\d.]+ m\)", "", text)  # places
     text = re.sub(r"-?\d+(\.\d+)?", "#", text)
-    return f"{type(exc).__name__}: {' '.join(text.split())[:80]}"
+    return f"{type(exc).__name__}: {' '.join(text.split())}"
 
 
 def measure(data: list[dict[str, Any]], planner: str) -> dict[str, Any]:
@@ -135,9 +135,16 @@ def measure(data: list[dict[str, Any]], planner: str) -> dict[str, Any]:
         except WireloomError as exc:
             failures[_reason(exc)] += 1
             continue
+        except Exception as exc:  # a defect, not a refusal: counted, and the run goes on
+            failures[f"{type(exc).__name__} (unexpected): {str(exc)[:80]}"] += 1
+            continue
         finally:
             times.append(time.perf_counter() - started)
-        report = verify(program, limits, fk)
+        try:
+            report = verify(program, limits, fk)
+        except Exception as exc:
+            failures[f"{type(exc).__name__} (unexpected, in verification): {str(exc)[:80]}"] += 1
+            continue
         if report.ok:
             verified += 1
         else:

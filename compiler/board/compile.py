@@ -156,7 +156,8 @@ def _unbowed(
     a sample at the middle pose (position halfway, orientation the normalised mean),
     solved from the joints' midpoint, for every arm of the step at once so that their
     samples stay paired. Up to :data:`_BOW_ROUNDS` rounds; a middle pose whose IK does
-    not converge takes the joints' midpoint (verification then reports the deviation).
+    not converge within ``ik.max_sample_step_rad`` of the joints' midpoint takes that
+    midpoint (verification then reports the deviation).
 
     Args:
         cell: the cell (its tool frame).
@@ -200,7 +201,9 @@ def _unbowed(
             for k, i in enumerate(idx):
                 seed = 0.5 * (qs[i] + qs[i + 1])
                 q_k, ok, _ = solve_pose(arms[a], T[k], seed, ik, data=data)
-                q_mid[k] = q_k if ok else seed
+                # a solution on another branch would swing the joints: the chord's midpoint
+                near = ok and float(np.abs(q_k - seed).max()) <= ik.max_sample_step_rad
+                q_mid[k] = q_k if near else seed
             at = idx + 1
             out[a] = (
                 np.insert(p, at, p_mid, axis=0),

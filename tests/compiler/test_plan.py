@@ -215,3 +215,28 @@ def test_a_sharp_turn_right_after_a_fixture_goes_on_a_finger_length_first():
     assert len(gentle.trajectories[-1].p) == 2
     free = build_plan(_job([("start", [0.02, 0.38, 0.08]), ("end", [0.02, 0.48, 0.08])]), CELL)
     assert len(free.trajectories[-1].p) == 2
+
+
+def test_a_turn_after_a_fixture_with_the_fingers_along_the_vertical_stays_finite():
+    # a U-clip point whose orientation turns the point frame's x axis straight down:
+    # no horizontal heading to go on along first, so the move goes straight there
+    job = jobs.parse(
+        {
+            "kind": "path",
+            "id": "TILT",
+            "cell": "panda-switchgear",
+            "cable": {"diameter_mm": 4.0, "length_m": 2.0},
+            "points": [
+                {"label": "start", "xyz": [0.02, 0.38, 0.08]},
+                {
+                    "label": "uclip",
+                    "xyz": [0.20, 0.38, 0.08],
+                    "quat_xyzw": [0, 0.7071068, 0, 0.7071068],
+                },
+                {"label": "end", "xyz": [0.23, 0.48, 0.08]},
+            ],
+        }
+    )
+    plan = build_plan(job, CELL)
+    assert all(np.isfinite(k.p).all() and np.isfinite(k.q).all() for k in plan.trajectories)
+    assert len(plan.trajectories[-1].p) == 2
