@@ -615,13 +615,13 @@ def _no_way(
     """
     if stuck is None:
         return UnreachableError(f"{where}: no yaw of the gripper reaches the step")
-    step, sample = stuck.step, stuck.error.sample
-    if step.kind == "slide" and arm_name != step.leader and sample is not None:
-        out = _FollowerOutOfReach(
-            f"{where}: the follower's slide in step {stuck.n_step} is out of its reach"
-        )
-        out.where_xy = _step_samples(step, step_m, step_rad)[arm_name][0][sample, :2]
-        return out
+    step = stuck.step
+    if step.kind == "slide" and arm_name in step.moves:
+        p = _step_samples(step, step_m, step_rad)[arm_name][0]
+        reason = f"{where}: the follower's slide in step {stuck.n_step} is out of its reach"
+        follower = _follower_out_of_reach(step, arm_name, stuck.error, p, reason)
+        if follower is not None:
+            return follower
     return UnreachableError(
         f"{where}: no yaw of the gripper carries the arm on until it lets go: "
         f"step {stuck.n_step} ({step.kind}, fixture {step.fixture}) is out of its reach"
@@ -687,6 +687,21 @@ class _FollowerOutOfReach(UnreachableError):
     """A slide's follower pose out of reach; ``where_xy`` is the follower's position."""
 
     where_xy: np.ndarray
+
+
+def _follower_out_of_reach(
+    step: Step, arm_name: str, error: UnreachableError, p: np.ndarray, reason: str
+) -> _FollowerOutOfReach | None:
+    """``error`` as a follower out of reach in a slide, or ``None`` when it is not one.
+
+    ``p`` holds the arm's samples of the step (work frame [m]); the error's sample
+    gives the follower's position.
+    """
+    if step.kind != "slide" or arm_name == step.leader or error.sample is None:
+        return None
+    out = _FollowerOutOfReach(reason)
+    out.where_xy = p[error.sample, :2]
+    return out
 
 
 def compile_board_job(
@@ -943,10 +958,9 @@ def _compile_plan(
                     try:
                         qs = _stream(arms[a], tool_poses(cell, p, pts), q_cur[a], ik, where)
                     except UnreachableError as exc:
-                        if step.kind != "slide" or a == step.leader or exc.sample is None:
+                        out = _follower_out_of_reach(step, a, exc, p, exc.reason)
+                        if out is None:
                             raise
-                        out = _FollowerOutOfReach(exc.reason)
-                        out.where_xy = p[exc.sample, :2]
                         raise out from exc
                     along = True
                 # the planned tool path: the keys, or (a joint-space transit) its own FK
@@ -955,7 +969,7 @@ def _compile_plan(
                 else:
                     planned[a] = arms[a].tool_positions(qs)
                 q_paths.append(qs)
-            if keyed and len({len(v[0]) for v in keyed.values()}) == 1:
+            if keyed:  # (every moving arm has the step's n samples: _samples_of)
                 budget = (1.0 - CORNER_SHARE) * params.tool_tolerance_m
                 keyed = _unbowed(cell, arms, keyed, budget, ik)
             for a, (p, _, qs) in keyed.items():
