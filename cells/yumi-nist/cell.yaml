@@ -112,6 +112,7 @@ trajectories:
   peg_clearance_m: 0.018
   max_elongation_m: 0.12
   clamp_top_clearance_m: 0.025
+  corner_lift_m: 0.025
 
 motion:
   tool_tolerance_m: 0.001

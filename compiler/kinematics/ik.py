@@ -241,13 +241,18 @@ def solve_stream(
     out = np.empty((len(T_base_tool), arm.n))
     lo, hi = arm.limits.position_lo, arm.limits.position_hi
     jump = options.max_sample_step_rad
+    model, fid = arm.model, arm.tool_frame
+    J: np.ndarray | None = None  # the tool Jacobian near the last solution
     for k, T in enumerate(T_base_tool):
-        # predict from the last two solutions: the path is smooth, so this saves iterations
-        if k < 2:
+        # predict from the last two solutions: the path is smooth, so this saves
+        # iterations. Only the step's part that moves the tool: its part in the null
+        # space would carry on a self-motion of the redundant arm (elbow swinging
+        # round, joints 1 and 3 turning against each other) that the poses never ask for
+        if k < 2 or J is None:
             guess = q
         else:
-            guess = out[k - 1] - out[k - 2]
-            guess += out[k - 1]
+            step = out[k - 1] - out[k - 2]
+            guess = out[k - 1] + J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(6), J @ step)
             np.maximum(guess, lo, out=guess)
             np.minimum(guess, hi, out=guess)
         # the first pose is where the arm starts: no pull there, so the stream joins on
@@ -273,6 +278,8 @@ def solve_stream(
                 )
         q = q_new
         out[k] = q
+        # the solver's last Jacobian, at (or one iteration from) the solution
+        J = pin.getFrameJacobian(model, d, fid, pin.ReferenceFrame.LOCAL)
     return out
 
 

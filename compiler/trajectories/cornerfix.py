@@ -151,7 +151,7 @@ def cornerfix(
     cable already has the length it needs after the turn (the paper's); beside the
     peg on the outside of the turn, ``peg_clearance_m`` from its centre (ours, see
     :func:`cornerfix_geometry`); the rotation about the corner point (3), rising to
-    ``lift_height_m`` above the clamp, with the fingers always pointing at the corner,
+    ``corner_lift_m`` above the clamp, with the fingers always pointing at the corner,
     its radius going from |P_peg P_int| to |P_peg P_end| (so never nearer the peg
     than ``peg_clearance_m``); and the lowering ahead of the clamp at ``p_end``, down
     to ``insert_depth_m`` below it (or, where the overshoot had to be shortened so
@@ -175,7 +175,7 @@ def cornerfix(
     r0 = float(np.linalg.norm((g.p_int - p_peg)[:2]))
     r1 = float(np.linalg.norm((g.p_end - p_peg)[:2]))
     z0 = float(g.p_int[2])
-    z1 = float(g.p_end[2] + params.lift_height_m)
+    z1 = float(g.p_end[2] + params.corner_lift_m)
     arc_len = abs(g.turn_rad) * max(r0, r1) + abs(z1 - z0)
     n_arc = max(
         4, math.ceil(arc_len / params.max_step_m), math.ceil(abs(g.turn_rad) / params.max_step_rad)
@@ -188,7 +188,7 @@ def cornerfix(
         [p_peg[0] + radius * np.cos(theta), p_peg[1] + radius * np.sin(theta), height]
     )
     q_arc = yaw_quat(theta)  # fingers point at the corner
-    above = g.p_end + params.lift_height_m * Z_UP
+    above = g.p_end + params.corner_lift_m * Z_UP
     depth = params.insert_depth_m
     if g.overshoot_m < params.finger_half_length_m + params.fixture_clearance_m:
         depth = -params.clamp_top_clearance_m  # fingers over the clamp: stop above (ours)

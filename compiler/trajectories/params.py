@@ -57,6 +57,10 @@ class TrajectoryParams:
         max_elongation_m: CornerFix: the farthest the elongation goes past the
             corner peg along the incoming leg [m] (ours: the paper's length,
             |P_start P_peg| + |P_peg P_end|, can put P_int beyond the arm's reach).
+        corner_lift_m: CornerFix: the height above the clamp to which the rotation
+            about the corner peg raises the gripper [m]: over the clamp's lips, but
+            under the peg's top, or the cable wrapped round the peg is drawn up over
+            it (ours: the paper raises the wire "on top of the clamp").
     """
 
     epsilon_m: float = 0.002
@@ -74,6 +78,7 @@ class TrajectoryParams:
     peg_clearance_m: float = 0.018
     max_elongation_m: float = 0.12
     clamp_top_clearance_m: float = 0.025
+    corner_lift_m: float = 0.025
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -86,6 +91,7 @@ class TrajectoryParams:
             "approach_offset_m",
             "lift_height_m",
             "max_elongation_m",
+            "corner_lift_m",
         )
         for name in positive:
             if getattr(self, name) <= 0.0:

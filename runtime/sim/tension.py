@@ -32,7 +32,7 @@ TRUTH_WINDOW_S = 0.02
 """The trailing window over which the true tension is averaged [s]."""
 
 DROP_S = 0.03
-"""A gripper that touched the cable and then has not for this long dropped it [s]."""
+"""A gripper closed on the cable that has not touched it for this long dropped it [s]."""
 
 GripLog = Sequence[tuple[int, Mapping[str, np.ndarray], Mapping[str, bool]]]
 
@@ -46,12 +46,12 @@ def _trailing_mean(x: np.ndarray, n: int) -> np.ndarray:
     return np.asarray((c[k] - c[lo]) / (k - lo))
 
 
-def _drops(holding: np.ndarray, active: np.ndarray, n: int) -> int:
-    """Times a held cable is lost for ``n`` ticks in a row while ``active``."""
+def _drops(holding: np.ndarray, closed: np.ndarray, n: int) -> int:
+    """Times a held cable is lost for ``n`` ticks in a row while the gripper is ``closed``."""
     drops = 0
     held = False
     missing = 0
-    for h, a in zip(holding, active, strict=True):
+    for h, a in zip(holding, closed, strict=True):
         if h:
             held, missing = True, 0
             continue
@@ -119,7 +119,11 @@ def tension_report(
         force = np.array([np.asarray(r[1][arm], dtype=float) for r in rows])
         truth = _trailing_mean(-np.einsum("ij,ij->i", force, dirs), window)
         holding = np.array([bool(r[2][arm]) for r in rows])
-        drops += _drops(holding, on, round(DROP_S * program.rate_hz))
+        # a drop counts wherever the program has the fingers closed on the cable, not
+        # only in the tension-controlled time: a cable lost in a Fix's arc is lost too
+        opening = np.asarray(program.gripper[arm], dtype=float)
+        closed = opening[ticks] <= float(opening.min()) + 1e-6
+        drops += _drops(holding, closed, round(DROP_S * program.rate_hz))
         sp = np.asarray(program.tension_setpoint_N, dtype=float)[ticks]
         errors.append((truth - sp)[on])
         setpoints.append(sp[on])

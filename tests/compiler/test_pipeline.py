@@ -86,3 +86,28 @@ def test_the_path_speed_cap_is_the_tool_speed_over_its_distance_per_radian():
             **{**cell.__dict__, "data": {**cell.data, "motion": {"max_cable_speed_m_s": 0}}}
         )
         motion_params(broken)
+
+
+def test_the_redundant_arm_follows_the_path_without_swinging_round():
+    """The stream's prediction keeps only the step's part that moves the tool.
+
+    The bench 2 cm higher: carrying the last step's null-space part on from sample to
+    sample, the Panda's joints 1 and 3 turned against each other by up to 0.17 rad per
+    5 mm sample in the Fix of clamp 4, the tool strayed 1.3 mm off the path between
+    samples, and the program failed verification.
+    """
+    import yaml
+
+    from compiler.pipeline import build_motion, cell_checks
+    from compiler.verify import verify
+
+    data = yaml.safe_load((ROOT / "examples" / "01-bench.yaml").read_text())
+    for p in data["points"]:
+        p["xyz"][2] = 0.08
+    job = jobs.parse(data)
+    cell = cells.load(job.cell)
+    motion = build_motion(job, cell)
+    steps = np.abs(np.diff(motion.q_path, axis=0)).max(axis=1)
+    assert steps.max() < 0.06
+    limits, fk = cell_checks(cell)
+    assert verify(compile_job(job, cell), limits, fk).ok

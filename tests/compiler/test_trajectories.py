@@ -141,8 +141,11 @@ def test_cornerfix_elongation_length_and_rotation():
         x_axis = Rotation.from_quat(q).apply([1.0, 0, 0])
         radial = (p - peg)[:2] / np.linalg.norm((p - peg)[:2])
         np.testing.assert_allclose(x_axis[:2], radial, atol=1e-9)
-    # it rises to the lift height above the clamp, then lowers ahead of the clamp
-    np.testing.assert_allclose(keys.p[-2], p_end + np.array([0, 0, P.lift_height_m]), atol=ATOL)
+    # it rises to corner_lift_m above the clamp (not the Fix's lift height: under the
+    # peg's top), then lowers ahead of the clamp
+    assert P.corner_lift_m < P.lift_height_m
+    np.testing.assert_allclose(keys.p[-2], p_end + np.array([0, 0, P.corner_lift_m]), atol=ATOL)
+    assert keys.p[:, 2].max() == pytest.approx(max(start[2], p_end[2] + P.corner_lift_m))
     np.testing.assert_allclose(keys.p[-1], p_end + np.array([0, 0, -P.insert_depth_m]), atol=ATOL)
     assert np.all(np.diff(arc[:, 2]) >= -1e-12)
 

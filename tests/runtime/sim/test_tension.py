@@ -122,7 +122,19 @@ def test_the_tension_figures_count_time_within_20pct_drops_and_the_estimate_erro
     # ticks in between: one step of the true tension)
     truth[half[0] : half[-1] + 1] = 0.5 * sp
     holding = np.ones(program.samples, dtype=bool)
-    holding[on[-200:-100]] = False  # lost for 100 ms once, then caught again
+
+    def first_run(mask, n, after):  # the first n ticks in a row of mask from tick after on
+        return next(k for k in range(after, program.samples - n) if mask[k : k + n].all())
+
+    active = np.asarray(program.tension_active, dtype=bool)
+    lost = first_run(active, 100, int(on[len(on) // 2]))
+    holding[lost : lost + 100] = False  # lost for 100 ms once, then caught again
+    closed = program.gripper[arm] <= program.gripper[arm].min() + 1e-6
+    # and lost once more where the fingers are closed but the tension not controlled
+    # (a Fix's arc): a drop too; not where they are open
+    start = first_run(closed & ~active, 60, int(on[0]))
+    holding[start : start + 60] = False
+    holding[np.flatnonzero(~closed)] = False
     log = [(k, {arm: -truth[k] * dirs[k]}, {arm: bool(holding[k])}) for k in range(program.samples)]
     t = program.t
     # the estimate is the truth as the report sees it (its pull along the sliding
@@ -136,7 +148,7 @@ def test_the_tension_figures_count_time_within_20pct_drops_and_the_estimate_erro
     assert tension["setpoint_N"] == pytest.approx(sp)
     # the trailing 20 ms window smears the step by a few ticks
     assert tension["within_20pct"] == pytest.approx(1.0 - len(half) / len(on), abs=0.01)
-    assert tension["drops"] == 1
+    assert tension["drops"] == 2
     assert tension["controlled_s"] == pytest.approx(len(on) / program.rate_hz)
     assert report["wrench_estimate"]["rms_error_N"] == pytest.approx(0.1, abs=0.02)
     # without a controller or a controlled tick there are no figures
