@@ -243,6 +243,7 @@ def solve_stream(
     jump = options.max_sample_step_rad
     model, fid = arm.model, arm.tool_frame
     J: np.ndarray | None = None  # the tool Jacobian near the last solution
+    tiny = 1e-12 * np.eye(6)  # keeps J J^T invertible at a singularity
     for k, T in enumerate(T_base_tool):
         # predict from the last two solutions: the path is smooth, so this saves
         # iterations. Only the step's part that moves the tool: its part in the null
@@ -252,7 +253,7 @@ def solve_stream(
             guess = q
         else:
             step = out[k - 1] - out[k - 2]
-            guess = out[k - 1] + J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(6), J @ step)
+            guess = out[k - 1] + J.T @ np.linalg.solve(J @ J.T + tiny, J @ step)
             np.maximum(guess, lo, out=guess)
             np.minimum(guess, hi, out=guess)
         # the first pose is where the arm starts: no pull there, so the stream joins on

@@ -51,12 +51,12 @@ def _drops(holding: np.ndarray, closed: np.ndarray, n: int) -> int:
     drops = 0
     held = False
     missing = 0
-    for h, a in zip(holding, closed, strict=True):
+    for h, c in zip(holding, closed, strict=True):
         if h:
             held, missing = True, 0
             continue
         missing += 1
-        if held and a and missing == n:
+        if held and c and missing == n:
             drops += 1
             held = False
     return drops
