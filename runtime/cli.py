@@ -531,6 +531,8 @@ def _run_sim(
                     f"  the PID's opening at its widest {100 * tension['at_widest_opening']:.0f} %"
                     f", at its narrowest {100 * tension['at_narrowest_opening']:.0f} % of that time"
                 )
+        else:
+            typer.echo(f"  no tension control; {tension['drops']} drop(s)")
         if report is not None:
             typer.echo(f"report -> {report}")
         if trial.video is not None:

@@ -76,7 +76,7 @@ trajectories:
                                #   reaches x <= 0.445 m at y = 0 (README "Parameters")
   clamp_top_clearance_m: 0.025  # Fix: where the shortened overshoot leaves the fingers over
                                #   the clamp, stop this high above it: 15 mm pads below the
-                               #   tool point + ~6 mm clamp lips + 4 mm margin
+                               #   tool point + ~8 mm clamp lips + 2 mm margin
   corner_lift_m: 0.025         # CornerFix: the rotation's rise above the clamp: the cable
                                #   over the clamp's lips, the gripper under the corner
                                #   peg's top (30 mm, sim.fixture_height_m)

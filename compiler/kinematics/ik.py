@@ -279,7 +279,8 @@ def solve_stream(
                 )
         q = q_new
         out[k] = q
-        # the solver's last Jacobian, at (or one iteration from) the solution
+        # the Jacobian of the solve's last full iteration (most often at its seed, a
+        # small step from the solution): only its row space matters for the prediction
         J = pin.getFrameJacobian(model, d, fid, pin.ReferenceFrame.LOCAL)
     return out
 

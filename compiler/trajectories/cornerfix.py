@@ -120,10 +120,13 @@ def cornerfix_geometry(
     p_int = p_start + ahead * d_in + c * n_out
     p_int[2] = z
     r_end = float(np.linalg.norm((p_end - p_peg)[:2]))
-    if r_end < c:
+    # the fingers point at the corner as they turn: their inner end is h nearer to it
+    # (ours: under the peg's top, corner_lift_m, they would meet it)
+    if r_end < c + h:
         raise PlanError(
             f"the insertion point is {r_end:.3f} m from the corner peg, nearer than "
-            f"peg_clearance_m = {c:.3f} m; move the clamp further from the corner",
+            f"peg_clearance_m + finger_half_length_m = {c + h:.3f} m (the fingers point "
+            "at the peg as they turn); move the clamp further from the corner",
             field="peg_clearance_m",
         )
     theta0 = yaw(p_int - p_peg)
@@ -156,7 +159,8 @@ def cornerfix(
     than ``peg_clearance_m``); and the lowering ahead of the clamp at ``p_end``, down
     to ``insert_depth_m`` below it (or, where the overshoot had to be shortened so
     much that the fingers are still over the clamp, to ``clamp_top_clearance_m``
-    above it, as in :func:`~compiler.trajectories.fix.fix`).
+    above it, as in :func:`~compiler.trajectories.fix.fix`, or not at all where the
+    rotation already ended that low).
 
     Args:
         p_start: the gripper's position [m], shape (3,).
@@ -191,7 +195,9 @@ def cornerfix(
     above = g.p_end + params.corner_lift_m * Z_UP
     depth = params.insert_depth_m
     if g.overshoot_m < params.finger_half_length_m + params.fixture_clearance_m:
-        depth = -params.clamp_top_clearance_m  # fingers over the clamp: stop above (ours)
+        # fingers over the clamp: stop above it (ours), where the rotation ended when
+        # that is lower still (with the defaults both are 25 mm: no lowering at all)
+        depth = -min(params.clamp_top_clearance_m, params.corner_lift_m)
     bottom = g.p_end - depth * Z_UP
     arc[0] = g.p_int
     arc[-1] = above

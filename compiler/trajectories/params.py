@@ -28,7 +28,7 @@ class TrajectoryParams:
         approach_side: Fix: +1 approaches on the left of the wiring direction, -1 on
             the right.
         lift_height_m: height above the clamp (clip) at which the cable is carried
-            over it [m] (Fix, CornerFix, U-clip).
+            over it [m] (Fix, U-clip; a CornerFix rises ``corner_lift_m``).
         overshoot_m: distance past the clamp (clip) along the wiring at which the
             gripper lowers the cable in, so that fingers and clamp never meet [m].
         insert_depth_m: how far below the labelled point the gripper goes at the

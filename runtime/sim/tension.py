@@ -8,12 +8,14 @@ simulator's contact forces between the cable and the pads:
 window (:data:`TRUTH_WINDOW_S`, a load cell's bandwidth), because a cable sliding
 between pads sticks and slips vertex by vertex at the simulator's step.
 
-Only ticks where the program turns tension control on count. The cable has left a
-gripper when it has held it and then touches neither finger for
-:data:`DROP_S` in a row. ``at_widest_opening`` and ``at_narrowest_opening`` are the
-fractions of the controlled ticks at which the PID's opening sat at an end of its
-range: at the widest it cannot loosen the grip further, so a tension still above the
-set-point there is not the controller's to remove.
+The tension figures count only the ticks where the program turns tension control
+on. Drops count in every run, controlled or not (a board program never controls
+tension): the cable has left a gripper when it has held it and then, while the
+program has that gripper closed, touches neither finger for :data:`DROP_S` in a row.
+``at_widest_opening`` and ``at_narrowest_opening`` are the fractions of the
+controlled ticks at which the PID's opening sat at an end of its range: at the
+widest it cannot loosen the grip further, so a tension still above the set-point
+there is not the controller's to remove.
 """
 
 from __future__ import annotations
@@ -62,6 +64,19 @@ def _drops(holding: np.ndarray, closed: np.ndarray, n: int) -> int:
     return drops
 
 
+def _arm_drops(program: Program, rows: GripLog, ticks: np.ndarray, arm: str) -> int:
+    """One arm's drops over the logged ticks.
+
+    They count wherever the program has the fingers closed on the cable (its
+    narrowest commanded opening), not only in the tension-controlled time: a cable
+    lost in a Fix's arc, or by a board's leader, is lost too.
+    """
+    holding = np.array([bool(r[2].get(arm, False)) for r in rows], dtype=bool)
+    opening = np.asarray(program.gripper[arm], dtype=float)
+    closed = opening[ticks] <= float(opening.min()) + 1e-6
+    return _drops(holding, closed, round(DROP_S * program.rate_hz))
+
+
 def _share(ends: list[np.ndarray], end: int) -> float | None:
     """The fraction of the PID's controlled ticks at one end of its range, or ``None``."""
     every = np.concatenate(ends) if ends else np.zeros(0, dtype=int)
@@ -94,13 +109,14 @@ def tension_report(
     rows = [r for r in grip_log if 0 <= r[0] < samples]  # the program's ticks, not the stop's
     ticks = np.array([r[0] for r in rows], dtype=int)
     on = np.asarray(program.tension_active, dtype=bool)[ticks]
+    drops = sum(_arm_drops(program, rows, ticks, arm) for arm in program.arms)
     if not on.any() or not controllers:
         return {
             "tension": {
                 "setpoint_N": None,
                 "rms_error_N": None,
                 "within_20pct": None,
-                "drops": 0,
+                "drops": drops,
                 "controlled_s": 0.0,
                 "at_widest_opening": None,
                 "at_narrowest_opening": None,
@@ -111,19 +127,12 @@ def tension_report(
     errors: list[np.ndarray] = []
     estimate_errors: list[np.ndarray] = []
     setpoints: list[np.ndarray] = []
-    drops = 0
     ends: list[np.ndarray] = []  # per controlled PID tick: -1 narrowest, 1 widest, 0 between
     for ctrl in controllers:
         arm = ctrl.arm
         dirs = sliding_directions(program.tool_plan[arm])[ticks]
         force = np.array([np.asarray(r[1][arm], dtype=float) for r in rows])
         truth = _trailing_mean(-np.einsum("ij,ij->i", force, dirs), window)
-        holding = np.array([bool(r[2][arm]) for r in rows])
-        # a drop counts wherever the program has the fingers closed on the cable, not
-        # only in the tension-controlled time: a cable lost in a Fix's arc is lost too
-        opening = np.asarray(program.gripper[arm], dtype=float)
-        closed = opening[ticks] <= float(opening.min()) + 1e-6
-        drops += _drops(holding, closed, round(DROP_S * program.rate_hz))
         sp = np.asarray(program.tension_setpoint_N, dtype=float)[ticks]
         errors.append((truth - sp)[on])
         setpoints.append(sp[on])

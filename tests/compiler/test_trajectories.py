@@ -150,6 +150,33 @@ def test_cornerfix_elongation_length_and_rotation():
     assert np.all(np.diff(arc[:, 2]) >= -1e-12)
 
 
+def test_cornerfix_keeps_the_turning_fingers_off_the_peg():
+    # the fingers point at the peg while they turn: an insertion point nearer than
+    # peg_clearance_m + finger_half_length_m would put their inner end into it
+    start, peg = np.array([0.1, 0, 0.05]), np.array([0.3, 0, 0.05])
+    near = P.with_overrides({"overshoot_m": 0.0})
+    r = P.peg_clearance_m + 0.5 * P.finger_half_length_m
+    with pytest.raises(PlanError, match="finger_half_length_m") as err:
+        cornerfix_geometry(start, peg, peg + np.array([0, r, 0]), near)
+    assert err.value.field == "peg_clearance_m"
+    far = P.peg_clearance_m + P.finger_half_length_m + 0.001
+    cornerfix_geometry(start, peg, peg + np.array([0, far, 0]), near)
+
+
+def test_cornerfix_with_a_cut_overshoot_does_not_rise_after_its_rotation():
+    # a fixture 40 mm after the clamp cuts the overshoot to 12 mm: the fingers end over
+    # the clamp and stop above it, where the rotation ended (not higher)
+    start, peg = np.array([0.1, 0, 0.05]), np.array([0.3, 0, 0.05])
+    clamp = np.array([0.3, 0.1, 0.05])
+    keys = cornerfix(start, Q0, peg, clamp, P, p_next=clamp + np.array([0, 0.04, 0]))
+    top = min(P.clamp_top_clearance_m, P.corner_lift_m)
+    assert keys.p[-1][2] == pytest.approx(clamp[2] + top, abs=ATOL)
+    assert keys.p[-1][2] <= keys.p[-2][2] + ATOL
+    low = P.with_overrides({"corner_lift_m": 0.015})
+    keys = cornerfix(start, Q0, peg, clamp, low, p_next=clamp + np.array([0, 0.04, 0]))
+    assert keys.p[-1][2] == pytest.approx(clamp[2] + 0.015, abs=ATOL)
+
+
 def test_cornerfix_refuses_a_u_turn():
     with pytest.raises(PlanError, match="180 deg"):
         cornerfix_geometry(np.zeros(3), np.array([0.2, 0, 0]), np.array([0.1, 0, 0]), P)

@@ -151,8 +151,10 @@ def test_the_tension_figures_count_time_within_20pct_drops_and_the_estimate_erro
     assert tension["drops"] == 2
     assert tension["controlled_s"] == pytest.approx(len(on) / program.rate_hz)
     assert report["wrench_estimate"]["rms_error_N"] == pytest.approx(0.1, abs=0.02)
-    # without a controller or a controlled tick there are no figures
-    assert tension_report(program, log, [])["tension"]["within_20pct"] is None
+    # without a controller or a controlled tick there are no figures, but the drops
+    # still count (a board program never controls tension)
+    uncontrolled = tension_report(program, log, [])["tension"]
+    assert uncontrolled["within_20pct"] is None and uncontrolled["drops"] == 2
 
 
 def test_a_simulated_bench_run_reports_tension_and_the_estimate_error(bench):

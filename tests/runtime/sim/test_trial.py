@@ -73,6 +73,8 @@ def test_wireloom_run_sim_writes_the_report(tmp_path):
     )
     assert result.exit_code == 0, result.output
     assert "routed 2 of 2" in result.output
+    # a board program controls no tension; the drops are counted all the same
+    assert "no tension control; 0 drop(s)" in result.output
     report = json.loads(out.read_text())
     keys = {
         "job",
