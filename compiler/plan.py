@@ -184,10 +184,11 @@ def _move(job: PathJob, op: Operation, cur: _Cursor, params: TrajectoryParams) -
     q = _heading_quat(point, point.xyz - cur.p, cur.q)
     index = op.indices[0]
     behind = job.points[index - 1].label if index > 0 else ""
-    heading = Rotation.from_quat(cur.q).apply([1.0, 0.0, 0.0])
+    now = Rotation.from_quat(cur.q)
+    heading = now.apply([1.0, 0.0, 0.0])
     heading[2] = 0.0
     level = float(np.linalg.norm(heading))  # 0 for fingers along the vertical: no rear end
-    turn = Rotation.from_quat(q) * Rotation.from_quat(cur.q).inv()
+    turn = Rotation.from_quat(q) * now.inv()
     if behind in _FIXTURE_LABELS and turn.magnitude() > _TURN_CLEAR_RAD and level > 1e-6:
         ahead = cur.p + params.finger_half_length_m * heading / level
         return Keys(op.kind, np.stack([cur.p, ahead, point.xyz]), np.stack([cur.q, cur.q, q]))

@@ -170,17 +170,17 @@ def _unbowed(
     Returns:
         The paths, with the added samples (the same arrays when none was needed).
     """
+    Tbw = T_base_work(cell)
     for _ in range(_BOW_ROUNDS):
         split: np.ndarray | None = None
-        for a, (p, pts, qs) in paths.items():
+        for a, (p, _, qs) in paths.items():
             step = np.abs(np.diff(qs, axis=0)).sum(axis=1)
             check = np.flatnonzero(step > _BOW_CHECK_RAD)
             if not check.size:
                 continue
-            T = tool_poses(cell, p[check] + 0.5 * (p[check + 1] - p[check]), pts[check])
-            mid_q = 0.5 * (qs[check] + qs[check + 1])
-            chord = arms[a].tool_positions(mid_q)
-            planned = T[:, :3, 3]
+            # the tool point's position does not depend on the orientation
+            planned = (p[check] + 0.5 * (p[check + 1] - p[check])) @ Tbw[:3, :3].T + Tbw[:3, 3]
+            chord = arms[a].tool_positions(0.5 * (qs[check] + qs[check + 1]))
             bad = check[np.linalg.norm(chord - planned, axis=1) > budget_m]
             if bad.size:
                 split = np.zeros(len(qs) - 1, dtype=bool) if split is None else split
@@ -196,7 +196,7 @@ def _unbowed(
             quat_mid = q0 + q1
             quat_mid /= np.linalg.norm(quat_mid, axis=1, keepdims=True)
             T = tool_poses(cell, p_mid, quat_mid)
-            data = arms[a].model.createData()
+            data = arms[a].new_data()
             q_mid = np.empty((len(idx), qs.shape[1]))
             for k, i in enumerate(idx):
                 seed = 0.5 * (qs[i] + qs[i + 1])

@@ -103,7 +103,7 @@ def tension_report(
         "controlled_s", "at_widest_opening", "at_narrowest_opening"},
         "wrench_estimate": {"rms_error_N"}}``; the figures are ``None`` when the
         program has no tension-controlled tick (the opening's, when the controllers
-        keep no opening trace).
+        keep no opening trace), the drops counted all the same.
     """
     samples = program.samples
     rows = [r for r in grip_log if 0 <= r[0] < samples]  # the program's ticks, not the stop's
