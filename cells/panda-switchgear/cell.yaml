@@ -85,7 +85,8 @@ trajectories:
 motion:
   tool_tolerance_m: 0.001    # largest tool deviation from the plan the verifier accepts
   tension_setpoint_N: 3.0    # cable tension while sliding, unless the job sets tension_N
-  squeeze_m: 0.0005          # fingers close this much narrower than the cable (W_target)
+  squeeze_m: 0.0015          # fingers close this much narrower than the cable (W_target):
+                             #   the pads' skins then pull about 3 N through the grip
   margin: 0.95               # plan to this fraction of every joint limit
   max_tool_speed_m_s: 1.7    # Franka: Cartesian translation velocity limit 1.7 m/s
   max_cable_speed_m_s: 0.2   # top tool speed while the gripper holds the cable
@@ -102,8 +103,8 @@ controllers:
     kind: moving_average    #   {kind: kalman, process_var, measurement_var, initial_var} [N^2]
     window: 40              # samples at the robot's rate (40 ms at 1 kHz)
   tension:                  # Fig. 10: W = W_target + dW on the filtered sliding force
-    kp_m_N: 5.0e-5          # [m/N]
-    ki_m_Ns: 5.0e-4         # [m/(N s)]
+    kp_m_N: 3.0e-4          # [m/N]
+    ki_m_Ns: 2.0e-3         # [m/(N s)]
     kd_m_s_N: 0.0           # [m s/N]
     rate_hz: 50.0           # the gripper controller's rate
     derivative_cutoff_hz: 10.0
@@ -111,7 +112,7 @@ controllers:
     tracking_time_s: 0.1    # back-calculation only
   opening:                  # the PID's output range, from the cable's diameter d
     fingers_min_m: 0.0005   # W >= max(this, d - max_squeeze_m)
-    max_squeeze_m: 0.0015
+    max_squeeze_m: 0.0035   #   the skins' 1.5 mm travel each side, and a little more
     max_over_diameter_m: -0.0002  # W <= min(stroke, d + this): vertical fingers hold only
                               #   while they squeeze; wider, the cable falls out
   tactile:                  # sec. IV.C: 5x5 pad, y = m x + n (eq. 8), vertical correction
@@ -160,4 +161,6 @@ sim:
     friction: 0.6
     jaw_mass_kg: 0.1
     servo_hz: 100.0         # a PG70 holds its commanded width: stiff against the cable
+    pad_stiffness_N_m: 4000.0  # the tactile sensor's silicone taxel chambers, per pad
+    pad_travel_m: 0.0015
   servo: {bandwidth_hz: 30.0, damping_ratio: 1.0, armature: 0.01}

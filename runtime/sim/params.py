@@ -15,7 +15,17 @@ from typing import Any, Self
 import cells
 from compiler.errors import SimError
 
-__all__ = ["CableParams", "GripperParams", "ServoParams", "SimParams", "sim_params"]
+__all__ = [
+    "SKIN_MASS_KG",
+    "CableParams",
+    "GripperParams",
+    "ServoParams",
+    "SimParams",
+    "sim_params",
+]
+
+SKIN_MASS_KG = 0.005
+"""The moving mass of a finger pad on its silicone skin [kg] (critically damped)."""
 
 
 def _build(cls: Any, data: Mapping[str, Any] | None, where: str) -> Any:
@@ -84,6 +94,11 @@ class GripperParams:
             cable's: MuJoCo takes the friction of the geom with the higher priority).
         jaw_mass_kg: mass of one jaw [kg].
         servo_hz: bandwidth of the jaw position servo [Hz].
+        pad_stiffness_N_m: fingers only: the stiffness of each pad's silicone skin
+            (the tactile sensor's taxel chambers) between the cable and the jaw
+            [N/m]; 0 makes the pads rigid on the jaws.
+        pad_travel_m: fingers only: how far the skin compresses before the jaw's
+            rigid face takes the load [m].
     """
 
     kind: str = "cage"
@@ -94,13 +109,15 @@ class GripperParams:
     friction: float = 0.05
     jaw_mass_kg: float = 0.05
     servo_hz: float = 20.0
+    pad_stiffness_N_m: float = 0.0
+    pad_travel_m: float = 0.0015
 
     def __post_init__(self) -> None:
         if self.kind not in ("cage", "fingers"):
             raise SimError(
                 f"sim.gripper.kind: {self.kind!r}; known: cage, fingers", field="sim.gripper"
             )
-        _positive(self, "sim.gripper")
+        _positive(self, "sim.gripper", allow_zero=("pad_stiffness_N_m",))
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from compiler.jobs.board import Board
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.model import load_arms, model_file
 from runtime.sim.cable import Obstacle, at_equal_arc, beside_route, ramp_m, start_curve
-from runtime.sim.params import SimParams, sim_params
+from runtime.sim.params import SKIN_MASS_KG, SimParams, sim_params
 
 __all__ = ["ArmHandles", "Scene", "SceneFixture", "build_scene"]
 
@@ -349,13 +349,35 @@ def _gripper_xml(
         pad = 0.004  # pad thickness
         lip = 0.3 * diameter  # the lip's radius: how far it reaches in
         finger = 0.012  # finger length above the pad [m]
+        k_skin = g.pad_stiffness_N_m
+        m_skin = SKIN_MASS_KG
+
+        def skin_open(side: str, sign: float) -> list[str]:
+            # the pad on the tactile sensor's silicone skin: a spring on the jaw that
+            # yields up to pad_travel_m, then the jaw takes the load. With rigid pads
+            # the grip's friction fell from 4 N to nothing within 0.2 mm of opening,
+            # too steep a plant for the tension PID; the lip stays on the rigid jaw,
+            # so a cable pulled down onto it cannot spread the skins and slip through
+            if k_skin <= 0.0:
+                return []
+            return [
+                f"<body {_attrs(name=f'{arm}/skin_{side}', gravcomp='1')}>",
+                f"<inertial {_attrs(pos=[0, sign * pad / 2, 0], mass=m_skin, diaginertia=[1e-7, 1e-7, 1e-7])}/>",
+                f"<joint {_attrs(name=f'{arm}/skin_{side}', type='slide', axis=[0, sign, 0], range=[0.0, g.pad_travel_m], stiffness=k_skin, damping=2.0 * math.sqrt(k_skin * m_skin), solreflimit=[params.contact_solref_s, 1.0], solimplimit=[0.95, 0.99, 0.001])}/>",
+            ]
+
+        def skin_close() -> list[str]:
+            return ["</body>"] if k_skin > 0.0 else []
+
         for side, sign in (("a", 1.0), ("b", -1.0)):
             body = [
                 f"<body {_attrs(name=f'{arm}/jaw_{side}', gravcomp='1')}>",
                 f"<inertial {_attrs(pos=[0, sign * 0.01, 0], mass=g.jaw_mass_kg, diaginertia=[1e-5, 1e-5, 1e-5])}/>",
                 f"<joint {_attrs(name=f'{arm}/jaw_{side}', type='slide', axis=[0, sign, 0], range=[half_min, half_max], damping=0.5)}/>",
+                *skin_open(side, sign),
                 # a square pad centred on the tool point: the tactile sensor's face
                 f"<geom {_attrs(name=f'{arm}/pad_{side}', type='box', pos=[0, sign * pad / 2, 0], size=[L / 2, pad / 2, L / 2], **pad_kw)}/>",
+                *skin_close(),
                 # a lip along the pad's lower edge, as cable-sliding fingers have: the
                 # closed fingers' lips leave a gap narrower than the cable below it
                 f"<geom {_attrs(name=f'{arm}/lip_{side}', type='capsule', fromto=[-L / 2, 0, L / 2 - lip, L / 2, 0, L / 2 - lip], size=[lip], **pad_kw)}/>",
@@ -376,7 +398,9 @@ def _gripper_xml(
         # the housing, drawn only: its mass is the arm model's
         f"<geom {_attrs(type='box', pos=[0, 0, -0.04], size=[0.012, 0.03, 0.015], contype='0', conaffinity='0', material='gripper', mass=0)}/>"
     )
-    numbers = dict(kp=kp, kv=kv, force=force, half_min=half_min, offset=offset)
+    skins = 2.0 * SKIN_MASS_KG if g.kind == "fingers" and g.pad_stiffness_N_m > 0.0 else 0.0
+    moving = 2.0 * g.jaw_mass_kg + skins  # the bodies the hand's mass is shared out to
+    numbers = dict(kp=kp, kv=kv, force=force, half_min=half_min, offset=offset, moving_kg=moving)
     handles = ArmHandles(
         joints=(),
         actuators=(),
@@ -703,9 +727,7 @@ def build_scene(
         if arm.model.frames[arm.tool_frame].parentJoint != arm.model.njoints - 1:
             raise SimError(f"arm {name}: the tool must sit on the last joint", field="arms")
         gxml, ghandles, gnum = _gripper_xml(name, cell, params, d)
-        base, chain = _arm_xml(
-            name, arm, geom, tool, gxml, assets, params, 2.0 * params.gripper.jaw_mass_kg
-        )
+        base, chain = _arm_xml(name, arm, geom, tool, gxml, assets, params, gnum["moving_kg"])
         if not base_geoms:
             base_geoms = base
         bodies.append(chain)

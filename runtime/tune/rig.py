@@ -65,7 +65,7 @@ from controllers import (
     make_filter,
     w_target,
 )
-from runtime.sim.params import CableParams, sim_params
+from runtime.sim.params import SKIN_MASS_KG, CableParams, sim_params
 from runtime.tune.errors import TuneError
 
 __all__ = [
@@ -122,6 +122,9 @@ class RigParams:
         jaw_mass_kg: mass of one jaw [kg].
         jaw_servo_hz: bandwidth of the jaws' position servos [Hz].
         grip_force_N: the jaw servos' force limit [N].
+        pad_stiffness_N_m: each pad's silicone skin between the cable and the jaw
+            [N/m]; 0: rigid pads (``sim.gripper.pad_stiffness_N_m``).
+        pad_travel_m: how far the skin yields before the jaw takes the load [m].
         stroke_m: the gripper's full opening range [m].
         servo_hz: bandwidth of the carriage's position servos [Hz].
         servo_damping_ratio: their damping ratio.
@@ -144,6 +147,8 @@ class RigParams:
     jaw_mass_kg: float = 0.1
     jaw_servo_hz: float = 30.0
     grip_force_N: float = 200.0
+    pad_stiffness_N_m: float = 0.0
+    pad_travel_m: float = 0.0015
     stroke_m: float = 0.07
     servo_hz: float = 30.0
     servo_damping_ratio: float = 1.0
@@ -158,8 +163,12 @@ class RigParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, float) and not (math.isfinite(value) and value > 0.0):
-                raise TuneError(f"rig: {f.name}: must be a finite number > 0, got {value!r}")
+            if not isinstance(value, float):
+                continue
+            low_ok = value >= 0.0 if f.name == "pad_stiffness_N_m" else value > 0.0
+            if not (math.isfinite(value) and low_ok):
+                bound = ">= 0" if f.name == "pad_stiffness_N_m" else "> 0"
+                raise TuneError(f"rig: {f.name}: must be a finite number {bound}, got {value!r}")
         if len(self.carriage_masses_kg) != 3 or min(self.carriage_masses_kg) <= 0.0:
             raise TuneError(
                 f"rig: carriage_masses_kg: need 3 masses > 0, got {self.carriage_masses_kg}"
@@ -201,6 +210,8 @@ def rig_params(cell: cells.Cell) -> RigParams:
         jaw_mass_kg=sim.gripper.jaw_mass_kg,
         jaw_servo_hz=sim.gripper.servo_hz,
         grip_force_N=float(gripper.get("force_N", 200.0)),
+        pad_stiffness_N_m=sim.gripper.pad_stiffness_N_m,
+        pad_travel_m=sim.gripper.pad_travel_m,
         stroke_m=float(gripper.get("stroke_m", 0.07)),
         servo_hz=sim.servo.bandwidth_hz,
         servo_damping_ratio=sim.servo.damping_ratio,
@@ -423,6 +434,22 @@ def rig_xml(scenario: RigScenario) -> str:
     kv_jaw = 2.0 * jm * w
     solid = f'contype="{_SOLID_BIT}" conaffinity="{_CABLE_BIT}" condim="3" priority="1"'
     pad_friction = f"{p.pad_friction:g} 0.005 0.0001"
+    k_skin = p.pad_stiffness_N_m
+
+    def skin_open(side: str, sign: float) -> str:
+        # the pad on its silicone skin, as in runtime.sim.scene
+        if k_skin <= 0.0:
+            return ""
+        return (
+            f'<body name="skin_{side}" gravcomp="1">'
+            f'<inertial pos="{_f([0, sign * _PAD_THICKNESS_M / 2, 0])}" mass="{SKIN_MASS_KG:g}" '
+            'diaginertia="1e-7 1e-7 1e-7"/>'
+            f'<joint name="skin_{side}" type="slide" axis="{_f([0, sign, 0])}" '
+            f'range="0 {p.pad_travel_m:g}" stiffness="{k_skin:g}" '
+            f'damping="{2.0 * math.sqrt(k_skin * SKIN_MASS_KG):.6g}" '
+            f'solreflimit="{p.contact_solref_s:g} 1" solimplimit="0.95 0.99 0.001"/>'
+        )
+
     jaws = []
     for side, sign in (("a", 1.0), ("b", -1.0)):
         jaws.append(
@@ -431,10 +458,10 @@ def rig_xml(scenario: RigScenario) -> str:
             'diaginertia="1e-5 1e-5 1e-5"/>'
             f'<joint name="jaw_{side}" type="slide" axis="{_f([0, sign, 0])}" '
             f'range="0 {0.5 * p.stroke_m:g}" damping="0.5"/>'
-            f'<geom name="pad_{side}" type="box" pos="{_f([0, sign * _PAD_THICKNESS_M / 2, 0])}" '
+            + skin_open(side, sign)
+            + f'<geom name="pad_{side}" type="box" pos="{_f([0, sign * _PAD_THICKNESS_M / 2, 0])}" '
             f'size="{_f([half_len, _PAD_THICKNESS_M / 2, _PAD_HALF_HEIGHT_M])}" '
-            f'friction="{pad_friction}" {solid}/>'
-            "</body>"
+            f'friction="{pad_friction}" {solid}/>' + ("</body>" if k_skin > 0.0 else "") + "</body>"
         )
     palm = (
         f'<geom name="palm" type="box" pos="{_f([0, 0, -(r + 0.0005)])}" '

@@ -74,7 +74,7 @@ def cell_with(tmp_path: Path, old: str, new: str) -> cells.Cell:
 @pytest.mark.parametrize(
     ("old", "new", "field", "message"),
     [
-        ("    kp_m_N: 5.0e-5", "    kp: 5.0e-5", "controllers.tension.kp", "unknown parameter"),
+        ("    kp_m_N: 3.0e-4", "    kp: 3.0e-4", "controllers.tension.kp", "unknown parameter"),
         ("    window: 40", "    window: 0", "controllers.filter.window", "must be an integer"),
         ("    kind: moving_average", "    kind: median", "controllers.filter.kind", "known:"),
         ("  tactile:", "  tactle:", "controllers.tactle", "known: wrench, filter"),

@@ -15,6 +15,7 @@ from controllers.tactile import fit_line
 from runtime.backends.base import Command
 from runtime.backends.sim import SimBackend
 from runtime.control import TactileController, TensionController, controller_config
+from runtime.sim.params import sim_params
 from runtime.sim.run import controllers_for, simulate
 from runtime.sim.tension import TRUTH_WINDOW_S, tension_report
 
@@ -82,6 +83,40 @@ def test_the_taxels_see_the_cable_between_the_pads_and_nothing_without_it(bench)
     fit = fit_line(closed.tactile[arm], pad)
     # the cable lies along the pad, near its middle: a line with a small offset and tilt
     assert fit.has_offset and abs(fit.n) < 0.004 and abs(fit.m) < 0.5, fit
+
+
+def test_the_pads_skins_make_the_pinch_grow_with_the_squeeze_and_the_jaws_hold_their_width(
+    bench,
+):
+    """The pads sit on silicone skins: the pinch grows by about k / 2 per unit of squeeze.
+
+    (The contacts' own give and the jaw servo's take a little of the squeeze: the slope
+    measured here is about 0.7 k / 2. Rigid pads pinch several times harder.)
+    """
+    job, cell, program = bench
+    arm = "panda"
+    grip = sim_params(cell).gripper
+    assert grip.pad_stiffness_N_m > 0.0
+    d = job.cable.diameter_m
+    q = {arm: program.q[arm][0]}
+    pinch, width = {}, {}
+    for squeeze in (0.001, 0.002):
+        sim = SimBackend(job, cell, seed=0)
+        with sim:
+            sim.place(q)
+            hold(sim, q, {arm: 0.07}, 20)
+            for k in range(900):  # close at the gripper's speed, as the program does
+                w = max(d - squeeze, float(program.gripper[arm][k]))
+                fb = hold(sim, q, {arm: w}, 1, start=20 + k)
+            fb = hold(sim, q, {arm: d - squeeze}, 200, start=920)
+        assert fb.truth is not None and fb.truth["holding"][arm]
+        pinch[squeeze] = fb.truth["grip_force_N"][arm] / 2.0  # per pad
+        width[squeeze] = fb.gripper_width[arm]
+        # a PG70's jaws hold the commanded width; the skins take the squeeze
+        assert width[squeeze] == pytest.approx(d - squeeze, abs=2.5e-4)
+    slope = (pinch[0.002] - pinch[0.001]) / 0.001  # per pad, per metre of opening
+    assert 0.5 < slope / (grip.pad_stiffness_N_m / 2.0) < 1.05, (pinch, slope)
+    assert pinch[0.001] > 0.2
 
 
 def test_a_program_with_tension_control_runs_with_both_loops_and_one_without_runs_none(bench):
