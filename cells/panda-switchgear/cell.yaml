@@ -151,6 +151,7 @@ sim:
   fixture_height_m: 0.03
   settle_s: 1.0
   contact_solref_s: 0.002
+  impratio: 10.0            # the pads' friction at its full value while the cable slides slowly
   cables:
     # 10 mm nodes: the 30 mm pads hold three of them. With 20 mm nodes they held one or
     # two, and the squeeze and friction jumped as a node entered or left the pads.

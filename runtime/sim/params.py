@@ -148,6 +148,9 @@ class SimParams:
         fixture_height_m: height of pegs, clips and clamps above the board [m].
         settle_s: how long the cable settles after the program, grippers open [s].
         contact_solref_s: contact time constant [s] (about twice the timestep).
+        impratio: MuJoCo's ratio of the frictional to the normal constraints'
+            impedance (elliptic cones): above 1 a grip creeps less while it should
+            stick, and slides at its full friction at low speeds.
         cables: cable types by name; ``default`` is always present.
         gripper: the simulated gripper.
         servo: the arms' servos.
@@ -157,6 +160,7 @@ class SimParams:
     fixture_height_m: float = 0.03
     settle_s: float = 1.0
     contact_solref_s: float = 0.004
+    impratio: float = 1.0
     cables: Mapping[str, CableParams] = field(default_factory=lambda: {"default": CableParams()})
     gripper: GripperParams = field(default_factory=GripperParams)
     servo: ServoParams = field(default_factory=ServoParams)
@@ -192,6 +196,7 @@ class SimParams:
             fixture_height_m=top.fixture_height_m,
             settle_s=top.settle_s,
             contact_solref_s=top.contact_solref_s,
+            impratio=top.impratio,
             cables=cables,
             gripper=gripper,
             servo=servo,

@@ -790,7 +790,7 @@ def build_scene(
     table_z = Tbw[2, 3]
     xml = f"""<mujoco model="wireloom {cell.name} {job.id}">
 <compiler angle="radian" autolimits="true"/>
-<option timestep="{params.timestep_s:g}" integrator="discrete" cone="elliptic" gravity="0 0 -9.81"/>
+<option timestep="{params.timestep_s:g}" integrator="discrete" cone="elliptic" impratio="{params.impratio:g}" gravity="0 0 -9.81"/>
 <size memory="64M"/>
 <visual><global offwidth="1280" offheight="720" azimuth="180" elevation="-60"/><quality shadowsize="1024"/><headlight ambient=".25 .25 .25" diffuse=".3 .3 .3" specular="0 0 0"/></visual>
 <default><geom solref="{solref}" solimp="{solimp}"/></default>

@@ -117,6 +117,7 @@ class RigParams:
         cable: the cable type (node spacing, density, stiffness, damping, friction).
         timestep_s: the physics step [s]; the estimate and the filter run every step.
         contact_solref_s: contact time constant [s].
+        impratio: frictional to normal impedance ratio (``sim.impratio``).
         pad_length_m: the pads' length along the cable [m].
         pad_friction: the pads' friction coefficient.
         jaw_mass_kg: mass of one jaw [kg].
@@ -142,6 +143,7 @@ class RigParams:
     cable: CableParams = field(default_factory=CableParams)
     timestep_s: float = 0.001
     contact_solref_s: float = 0.002
+    impratio: float = 1.0
     pad_length_m: float = 0.02
     pad_friction: float = 0.6
     jaw_mass_kg: float = 0.1
@@ -205,6 +207,7 @@ def rig_params(cell: cells.Cell) -> RigParams:
         cable=sim.cable(),
         timestep_s=sim.timestep_s,
         contact_solref_s=sim.contact_solref_s,
+        impratio=sim.impratio,
         pad_length_m=sim.gripper.length_m,
         pad_friction=sim.gripper.friction,
         jaw_mass_kg=sim.gripper.jaw_mass_kg,
@@ -480,6 +483,7 @@ def rig_xml(scenario: RigScenario) -> str:
     stages += palm + "\n" + "\n".join(jaws) + "\n" + "</body>" * 3
     option = (
         f'<option timestep="{p.timestep_s:g}" integrator="discrete" cone="elliptic" '
+        f'impratio="{p.impratio:g}" '
         'gravity="0 0 -9.81" iterations="20" ls_iterations="10"/>'
     )
     flex = (

@@ -32,9 +32,13 @@ def _run(*args: str) -> object:
 
 
 def _detune(folder: Path) -> None:
-    """The copy's PID off, so that the search finds something better."""
+    """The copy's PID far too aggressive (it rings), so that the search finds better.
+
+    (Switched off instead, the feedforward alone holds the slow slide near its
+    set-point, and a five-candidate search need not beat it.)
+    """
     path = folder / "cell.yaml"
-    changes = {"tension": {"kp_m_N": 0.0, "ki_m_Ns": 0.0, "kd_m_s_N": 0.0}}
+    changes = {"tension": {"kp_m_N": 0.01, "ki_m_Ns": 0.2, "kd_m_s_N": 0.0}}
     path.write_text(edit_controllers(path.read_text(), changes))
 
 

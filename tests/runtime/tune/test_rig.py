@@ -84,3 +84,26 @@ def test_scenarios_refuse_bad_schedules(slide: RigScenario) -> None:
         dataclasses.replace(slide, setpoints=((0.5, 3.0),))
     with pytest.raises(TuneError, match="speed_m_s"):
         dataclasses.replace(slide, speed_m_s=0.0)
+
+
+@pytest.mark.parametrize("impratio, full", [(None, True), (1.0, False)])
+def test_a_slow_slide_pulls_the_pads_full_friction_with_the_cells_impratio(
+    cell, base: LoopConfig, impratio, full
+) -> None:
+    """Coulomb: a sliding grip pulls mu * (both pads' pinch). With MuJoCo's default
+    impratio of 1 the cable creeps through a slow grip at a fraction of that."""
+    from runtime.tune.scenarios import make_scenarios
+
+    slow = make_scenarios(cell, ["slide-slow"])[0]
+    assert isinstance(slow, RigScenario)
+    slow = dataclasses.replace(slow, noise_std_N=0.0, duration_s=1.0)
+    if impratio is not None:
+        slow = dataclasses.replace(slow, rig=dataclasses.replace(slow.rig, impratio=impratio))
+    trace = slow.evaluate(base, closed_loop=False, opening_m=0.001)
+    late = trace.t > trace.t_on_s + 0.5
+    coulomb = slow.rig.pad_friction * 2.0 * float(trace.pinch_N[late].mean())
+    ratio = float(trace.true_N[late].mean()) / coulomb
+    if full:
+        assert 0.75 < ratio < 1.1, ratio
+    else:
+        assert ratio < 0.6, ratio
