@@ -5,7 +5,7 @@ The plant of the grip-tension loop (switchgear sec. IV.A, Fig. 10) without the a
 - a cable, a 1D ``flexcomp`` pinned at x = 0 and lying along +x (the cell's
   ``sim.cables.default``: node spacing, density, Young's modulus, damping, friction;
   the scenario's diameter), with the scene's contact choices (solref of
-  ``sim.contact_solref_s``, solimp 0.95 0.99 0.001, elliptic cones);
+  ``sim.contact_solref_s``, solimp 0.95 0.99 0.001, elliptic cones, ``sim.impratio``);
 - a carriage on three prismatic joints (x along the cable, y across, z up), each
   driven by a PD position servo computed at the physics rate from the measured state
   (a motor, so ``qfrc_actuator`` is the force the servo applies: MuJoCo's discrete
@@ -13,9 +13,10 @@ The plant of the grip-tension loop (switchgear sec. IV.A, Fig. 10) without the a
   that differs from the applied one by kp h qd), at the cell's ``sim.servo``
   bandwidth and damping ratio, with gravity compensation;
 - on it, the two PG70-like pads of :mod:`runtime.sim.scene` (boxes ``sim.gripper.
-  length_m`` long, friction ``sim.gripper.friction`` with priority) on slide joints
-  with position servos (``sim.gripper.jaw_mass_kg``, ``servo_hz``, the gripper's
-  ``force_N``), each jaw at half the commanded opening W, and between them, under
+  length_m`` long, friction ``sim.gripper.friction`` with priority, each on its
+  silicone skin, ``sim.gripper.pad_stiffness_N_m`` and ``pad_travel_m``) on slide
+  joints with position servos (``sim.gripper.jaw_mass_kg``, ``servo_hz``, the
+  gripper's ``force_N``), each jaw at half the commanded opening W, and between them, under
   the cable, a narrow low-friction palm. The palm stands in for the tactile
   centering (sec. IV.C): while the cable slides, the friction cone is used up along
   the sliding direction and nothing holds the cable vertically, so without it the
