@@ -183,10 +183,16 @@ class RigParams:
         w = 2.0 * math.pi * self.jaw_servo_hz
         return self.jaw_mass_kg * w * w
 
+    @property
+    def jaws_kg(self) -> float:
+        """The mass of both jaws with their pads' skins [kg]."""
+        skins = 2.0 * SKIN_MASS_KG if self.pad_stiffness_N_m > 0.0 else 0.0
+        return 2.0 * self.jaw_mass_kg + skins
+
     def axis_masses(self) -> np.ndarray:
         """The mass each carriage joint moves [kg], shape (3,): x, y, z."""
         mx, my, mz = self.carriage_masses_kg
-        m_z = mz + 2.0 * self.jaw_mass_kg
+        m_z = mz + self.jaws_kg
         return np.array([mx + my + m_z, my + m_z, m_z])
 
     def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
@@ -542,7 +548,7 @@ def carriage_model(params: RigParams) -> tuple[Any, int]:
     model = pin.Model()
     model.name = "tension-rig carriage"
     masses = list(params.carriage_masses_kg)
-    masses[2] += 2.0 * params.jaw_mass_kg
+    masses[2] += params.jaws_kg
     parent = 0
     for axis, joint, mass in zip(
         ("x", "y", "z"),
