@@ -21,11 +21,18 @@ __all__ = [
     "GripperParams",
     "ServoParams",
     "SimParams",
+    "jaws_mass_kg",
     "sim_params",
 ]
 
 SKIN_MASS_KG = 0.005
 """The moving mass of a finger pad on its silicone skin [kg] (critically damped)."""
+
+
+def jaws_mass_kg(jaw_mass_kg: float, pad_stiffness_N_m: float) -> float:
+    """Both jaws of a gripper with their pads' skins (none when rigid) [kg]."""
+    skins = 2.0 * SKIN_MASS_KG if pad_stiffness_N_m > 0.0 else 0.0
+    return 2.0 * jaw_mass_kg + skins
 
 
 def _build(cls: Any, data: Mapping[str, Any] | None, where: str) -> Any:
@@ -118,6 +125,12 @@ class GripperParams:
                 f"sim.gripper.kind: {self.kind!r}; known: cage, fingers", field="sim.gripper"
             )
         _positive(self, "sim.gripper", allow_zero=("pad_stiffness_N_m",))
+
+    @property
+    def jaws_kg(self) -> float:
+        """Both jaws with their pads' skins (fingers only) [kg]."""
+        skin = self.pad_stiffness_N_m if self.kind == "fingers" else 0.0
+        return jaws_mass_kg(self.jaw_mass_kg, skin)
 
 
 @dataclass(frozen=True)

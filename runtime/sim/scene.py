@@ -398,9 +398,7 @@ def _gripper_xml(
         # the housing, drawn only: its mass is the arm model's
         f"<geom {_attrs(type='box', pos=[0, 0, -0.04], size=[0.012, 0.03, 0.015], contype='0', conaffinity='0', material='gripper', mass=0)}/>"
     )
-    skins = 2.0 * SKIN_MASS_KG if g.kind == "fingers" and g.pad_stiffness_N_m > 0.0 else 0.0
-    moving = 2.0 * g.jaw_mass_kg + skins  # the bodies the hand's mass is shared out to
-    numbers = dict(kp=kp, kv=kv, force=force, half_min=half_min, offset=offset, moving_kg=moving)
+    numbers = dict(kp=kp, kv=kv, force=force, half_min=half_min, offset=offset)
     handles = ArmHandles(
         joints=(),
         actuators=(),
@@ -727,7 +725,7 @@ def build_scene(
         if arm.model.frames[arm.tool_frame].parentJoint != arm.model.njoints - 1:
             raise SimError(f"arm {name}: the tool must sit on the last joint", field="arms")
         gxml, ghandles, gnum = _gripper_xml(name, cell, params, d)
-        base, chain = _arm_xml(name, arm, geom, tool, gxml, assets, params, gnum["moving_kg"])
+        base, chain = _arm_xml(name, arm, geom, tool, gxml, assets, params, params.gripper.jaws_kg)
         if not base_geoms:
             base_geoms = base
         bodies.append(chain)

@@ -66,7 +66,7 @@ from controllers import (
     make_filter,
     w_target,
 )
-from runtime.sim.params import SKIN_MASS_KG, CableParams, sim_params
+from runtime.sim.params import SKIN_MASS_KG, CableParams, jaws_mass_kg, sim_params
 from runtime.tune.errors import TuneError
 
 __all__ = [
@@ -186,8 +186,7 @@ class RigParams:
     @property
     def jaws_kg(self) -> float:
         """The mass of both jaws with their pads' skins [kg]."""
-        skins = 2.0 * SKIN_MASS_KG if self.pad_stiffness_N_m > 0.0 else 0.0
-        return 2.0 * self.jaw_mass_kg + skins
+        return jaws_mass_kg(self.jaw_mass_kg, self.pad_stiffness_N_m)
 
     def axis_masses(self) -> np.ndarray:
         """The mass each carriage joint moves [kg], shape (3,): x, y, z."""
