@@ -256,6 +256,33 @@ def _dips(arm: ArmModel, cell: cells.Cell, qs: np.ndarray, floor_m: float) -> bo
     return bool(z_work.min() < floor_m)
 
 
+_LOW_M = 0.045
+"""Height over the board below which a joint-space transit's tool must keep to the
+vertical over its lower end [m]: the fixtures' 30 mm, half a cage and some."""
+
+_LOW_STRAY_M = 0.01
+"""How far a joint-space transit's tool may stray sideways below :data:`_LOW_M` [m]."""
+
+
+def _sweeps_low(arm: ArmModel, cell: cells.Cell, qs: np.ndarray, p_low: np.ndarray) -> bool:
+    """Whether a joint-space move's tool strays sideways near the board.
+
+    Below :data:`_LOW_M` the tool must stay within :data:`_LOW_STRAY_M` of the
+    vertical over ``p_low`` (the lower end, work frame). A retreat from the board that
+    swung in joint space passed its open cage 40 mm sideways at 69 mm, next to the peg
+    the cable had just been wrapped round, and carried the cable up off it
+    (12-board-tier1-pegs seed 1).
+    """
+    Tbw = T_base_work(cell)
+    p_base = arm.tool_positions(np.vstack([qs[:: max(1, len(qs) // 60)], qs[-1:]]))
+    p_work = (p_base - Tbw[:3, 3]) @ Tbw[:3, :3]
+    low = p_work[:, 2] < _LOW_M
+    if not np.any(low):
+        return False
+    off = np.linalg.norm(p_work[low, :2] - np.asarray(p_low, dtype=float)[:2], axis=1)
+    return bool(off.max() > _LOW_STRAY_M)
+
+
 def _vertical(
     cell: cells.Cell, p: np.ndarray, q_pt: np.ndarray, z_from: float, z_to: float
 ) -> np.ndarray:
@@ -393,7 +420,8 @@ def _joint_transit(
     n = max(len(p), int(np.ceil(np.abs(q_end - q0).max() / _JOINT_STEP_RAD)) + 1)
     s_lin = np.linspace(0.0, 1.0, n)[:, None]
     qs_joint = (1.0 - s_lin) * q0 + s_lin * q_end
-    if not _dips(arm, cell, qs_joint, floor):
+    p_low = p[0] if float(p[0, 2]) <= float(p[-1, 2]) else p[-1]
+    if not _dips(arm, cell, qs_joint, floor) and not _sweeps_low(arm, cell, qs_joint, p_low):
         return qs_joint
     # swing over at the higher end's height, then straight down the keys' end
     return _via_high(arm, cell, p, q_pt, q0, q_end, floor, ik, arm.new_data())

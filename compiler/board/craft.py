@@ -27,6 +27,7 @@ from compiler.board.primitives import (
     bimanual_goal,
     follower_grasp_point,
     initial_grasps,
+    leader_side,
     unimanual,
 )
 from compiler.jobs.board import BoardJob, Fixture
@@ -246,6 +247,45 @@ def _g1(g1: np.ndarray, i: int, z_low: float) -> np.ndarray:
     return np.array([g1[0], g1[1], z_low])
 
 
+_RISE_SLOPE = 0.3
+"""How steeply the leader may climb away from the fixture the cable last went
+round [m of height per m of distance on the board]: about 17 degrees. Rising
+straight from G1 to G2, the leader passed 3 cm from the peg it had just wrapped at
+25-31 mm, and the cable's wrap slid up the 30 mm peg and off its top
+(21-board-tier2-loop seed 0, F1 during F2's primitive)."""
+
+_RISE_STEP_M = 0.01
+"""Spacing of the keys of a climb that follows the glide slope [m]."""
+
+
+def _climb(
+    a: np.ndarray, b: np.ndarray, yaw_a: float, yaw_b: float, source: np.ndarray
+) -> tuple[list[np.ndarray], list[float]]:
+    """Keys from ``a`` (low) up to ``b`` under the glide slope from ``source``, ``b`` last.
+
+    Along the straight line from a to b in plan, the height is the straight climb's
+    or ``a``'s height plus :data:`_RISE_SLOPE` times the distance from ``source`` (the
+    fixture's centre on the board), whichever is lower, so near the fixture the cable
+    leaves at a shallow angle; ``b`` keeps its height (it clears the next fixture).
+    Yaw turns the shorter way along. Only ``b`` when the climb is under the slope already.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    n = int(np.ceil(float(np.linalg.norm(b[:2] - a[:2])) / _RISE_STEP_M))
+    if n < 2 or b[2] <= a[2]:
+        return [b], [yaw_b]
+    t = np.arange(1, n) / n
+    xy = a[:2] + t[:, None] * (b[:2] - a[:2])
+    straight = a[2] + t * (b[2] - a[2])
+    cone = a[2] + _RISE_SLOPE * np.linalg.norm(xy - np.asarray(source, dtype=float)[:2], axis=1)
+    z = np.minimum(straight, cone)
+    if np.all(z >= straight - 1e-6):
+        return [b], [yaw_b]
+    pts = [np.array([x, y, h]) for (x, y), h in zip(xy, z, strict=True)] + [b]
+    turn = (yaw_b - yaw_a + math.pi) % (2.0 * math.pi) - math.pi  # the shorter way
+    yaws = [float(yaw_a + turn * k) for k in t] + [yaw_b]
+    return pts, yaws
+
+
 def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     u, v = b[:2] - a[:2], c[:2] - b[:2]
     return math.degrees(math.atan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
@@ -354,8 +394,13 @@ def plan_craft(
             # is laid over it, on the wrong side
             g3_low = np.array([*g.g3[:2], z_lay])
             g4, g5 = np.array([*g.g4[:2], z_lay]), np.array([*g.g5[:2], z_lay])
-            pts = [_g1(g.g1, i, z_lay), g.g2, g.g3, g3_low, g4, g5]
-            yaws = [_yaw(prev, q) for q in pts[:5]] + [_yaw(fx.xyz, g.g5)]
+            g1 = _g1(g.g1, i, z_lay)
+            key_pts = [g1, g.g2, g.g3, g3_low, g4, g5]
+            key_yaws = [_yaw(prev, q) for q in key_pts[:5]] + [_yaw(fx.xyz, g.g5)]
+            # up from G1 to G2 no steeper than the glide slope from the last fixture
+            up, up_yaws = _climb(g1, g.g2, key_yaws[0], key_yaws[1], prev)
+            pts = [g1, *up, *key_pts[2:]]
+            yaws = [key_yaws[0], *up_yaws, *key_yaws[2:]]
             steps.append(
                 Step(
                     "unimanual",
@@ -372,8 +417,16 @@ def plan_craft(
                 i,
                 z0 + p.low_m if p.low_m > 0.0 else z0,
             )
-            g2 = bimanual_goal(fx.xyz, yaw_clip, leader == "right", z0, p)
-            lead_keys = arms.path(leader, [g1, g2], [_yaw(prev, g1), yaw_clip])
+            # where the cable leaves the last fixture: its centre, or its tangent point
+            # when the cable was wrapped round it (on the way to the clip)
+            source = np.array([prev[0], prev[1], z0 + 0.5 * job.cable.diameter_m])
+            if route[i - 1].type in ("peg", "cclip"):
+                rho = p.r + 0.5 * job.cable.diameter_m
+                source[:2] = _leaving_point(route[i - 1], signs[i - 1], fx.xyz, rho)
+            side = leader_side(source, fx.xyz, nxt, yaw_clip, leader == "right")
+            g2 = bimanual_goal(fx.xyz, yaw_clip, side, z0, p)
+            up, up_yaws = _climb(g1, g2, _yaw(prev, g1), yaw_clip, prev)
+            lead_keys = arms.path(leader, [g1, *up], [_yaw(prev, g1), *up_yaws])
             steps.append(
                 Step("bimanual", fx.id, MappingProxyType({leader: lead_keys}), leader=leader)
             )
@@ -390,7 +443,8 @@ def plan_craft(
             if route[i - 1].type in ("peg", "cclip"):
                 rho = p.r + 0.5 * job.cable.diameter_m
                 p_from[:2] = _leaving_point(route[i - 1], signs[i - 1], g2, rho)
-            grasp_pt = follower_grasp_point(p_from, g2, p)
+            g4 = bimanual_goal(fx.xyz, yaw_clip, -side, z0, p)
+            grasp_pt = follower_grasp_point(p_from, g2, p, short_of=g4)
             # over the cable the leader holds at the transit height: arriving at that
             # height, the follower's open cage swept the cable out of the leader's
             # (23-board-tier2-uclip seed 0)
@@ -415,7 +469,6 @@ def plan_craft(
             steps.append(
                 Step("grasp", fx.id, grip=MappingProxyType({follower: "close"}), leader=leader)
             )
-            g4 = bimanual_goal(fx.xyz, yaw_clip, leader != "right", z0, p)
             # both grippers straddle the clip, then press the cable down into it together
             f_keys = arms.path(
                 follower, [g4, g4 - np.array([0, 0, p.omega * p.h])], [yaw_clip, yaw_clip]

@@ -25,6 +25,7 @@ __all__ = [
     "cable_point",
     "follower_grasp_point",
     "initial_grasps",
+    "leader_side",
     "unimanual",
 ]
 
@@ -200,27 +201,77 @@ def unimanual(
 
 
 def bimanual_goal(
-    p_clip: np.ndarray, yaw_rad: float, leader_is_right: bool, z0: float, params: CraftParams
+    p_clip: np.ndarray, yaw_rad: float, side: float, z0: float, params: CraftParams
 ) -> np.ndarray:
     """Eq. 6: where a gripper holds the cable beside a U-clip or Y-clip, (x, y, z) [m].
 
-    The leading gripper takes ``sign = +1`` when it is the right arm; the follower
-    uses the same formula with the opposite sign (step d).
+    ``side`` is eq. 6's sign: +1 puts the gripper ``gamma`` along the channel's
+    direction (cos yaw, sin yaw) from the clip, -1 against it. The leader takes the
+    side of :func:`leader_side`; the follower the opposite one (step d).
     """
-    sign = 1.0 if leader_is_right else -1.0
-    xy = _xy(p_clip) + sign * params.gamma * np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
+    if side not in (1.0, -1.0):
+        raise ValueError(f"side: expected +1 or -1, got {side!r}")
+    xy = _xy(p_clip) + side * params.gamma * np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
     return np.array([*xy, z0 + params.omega * params.h])
 
 
-def follower_grasp_point(p_prev: np.ndarray, g2: np.ndarray, params: CraftParams) -> np.ndarray:
+def leader_side(
+    p_prev: np.ndarray,
+    p_clip: np.ndarray,
+    p_next: np.ndarray,
+    yaw_rad: float,
+    leader_is_right: bool,
+) -> float:
+    """Eq. 6's sign for the leading gripper: the side of the clip away from the cable's source.
+
+    The paper ties the sign to the arm (+1 for the right gripper, -1 for the left),
+    which holds on its board, where the clips face the way each arm routes. Tied to
+    the arm alone, a leader can end on the side the cable comes from: the follower,
+    which grasps between the last fixture and the leader (eq. 7), then carries its
+    grasp past the clip and folds the cable back on itself through its cage, and a
+    caging gripper lets the fold slip out. So the leader goes to the end of the
+    channel away from ``p_prev`` (where the cable leaves the last fixture), the
+    follower to the end towards it, and the cable runs from the last fixture through
+    the follower, the clip and the leader without a fold. Where ``p_prev`` lies
+    square beside the channel, the side the route heads for (``p_next``) decides,
+    and only where that is square-on too, the paper's arm rule.
+    """
+    axis = np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
+    for along in (
+        float(np.dot(axis, _xy(p_clip) - _xy(p_prev))),
+        float(np.dot(axis, _xy(p_next) - _xy(p_clip))),
+    ):
+        if abs(along) > 1e-9:
+            return 1.0 if along > 0.0 else -1.0
+    return 1.0 if leader_is_right else -1.0
+
+
+def follower_grasp_point(
+    p_prev: np.ndarray,
+    g2: np.ndarray,
+    params: CraftParams,
+    short_of: np.ndarray | None = None,
+) -> np.ndarray:
     """Eq. 7: the follower's grasp point on the straight cable from P_i to G2, (x, y, z).
 
     CRAFT finds the cable pixel nearest this point in an image; the planner uses
     its cable-state estimate, the straight segment from the last fixture to the
     leading gripper, on which this point already lies.
+
+    ``short_of`` (the follower's goal beside the clip, eq. 6 with the opposite
+    sign): the grasp stays at or before the point of the segment abreast of it. The
+    leader holds the clip's far end, so the segment runs over the clip, and at
+    ``tau`` of it the follower would come down onto the clip itself.
     """
     P_i = np.asarray(p_prev, dtype=float)
-    return P_i + params.tau * (np.asarray(g2, dtype=float) - P_i)
+    d = np.asarray(g2, dtype=float) - P_i
+    tau = params.tau
+    if short_of is not None:
+        dd = float(np.dot(d[:2], d[:2]))
+        if dd > 0.0:
+            abreast = float(np.dot(np.asarray(short_of, dtype=float)[:2] - P_i[:2], d[:2])) / dd
+            tau = min(tau, max(abreast, 0.0))
+    return P_i + tau * d
 
 
 def initial_grasps(

@@ -375,3 +375,53 @@ def test_a_follower_whose_slide_is_out_of_reach_ahead_is_put_on_the_fallback():
         "step 0 (approach, fixture 0), arm right", "right", None, 0.005, 0.05
     )
     assert none.reason.endswith("no yaw of the gripper reaches the step")
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_no_transit_sweeps_its_tool_sideways_near_the_board(seed):
+    # a retreat or approach that changes IK branch in joint space goes straight up (or
+    # down) near the board: its open cage swung sideways there scoops the cable up
+    from runtime.backends.sim import SimBackend
+
+    job = jobs.load(next(p for p in BOARDS if p.name.startswith("12-")))
+    with SimBackend(job, CELL, seed=seed) as sim:
+        observed = sim.cable_initial_work
+    program = compile_board_job(job, CELL, cable_xy=observed)
+    Tbw = board_compile.T_base_work(CELL)
+    seg = program.segments
+    checked = 0
+    for k, kind in enumerate(seg.kind):
+        if str(kind) not in ("retreat", "approach"):
+            continue
+        k0 = round(float(seg.t0[k]) * program.rate_hz)
+        k1 = round(float(seg.t1[k]) * program.rate_hz)
+        for arm in [str(seg.arm[k])] if str(seg.arm[k]) else program.arms:
+            q = program.q[arm][k0 : k1 + 1]
+            p = (ARMS[arm].tool_positions(q) - Tbw[:3, 3]) @ Tbw[:3, :3]
+            low_end = p[0] if p[0, 2] <= p[-1, 2] else p[-1]
+            low = p[:, 2] < board_compile._LOW_M
+            off = np.linalg.norm(p[low, :2] - low_end[:2], axis=1)
+            assert off.size == 0 or off.max() <= board_compile._LOW_STRAY_M + 0.002, (k, arm)
+            checked += 1
+    assert checked >= 3
+
+
+def test_the_leader_climbs_away_from_the_last_fixture_under_the_glide_slope():
+    from compiler.board import craft
+
+    a, b = np.array([0.10, 0.01, 0.006]), np.array([0.095, 0.229, 0.045])
+    peg = np.array([0.13, 0.11, 0.0])
+    pts, yaws = craft._climb(a, b, -1.85, 1.85, peg)
+    p = np.array(pts)
+    assert np.allclose(p[-1], b) and len(pts) == len(yaws) > 2
+    dist = np.linalg.norm(p[:-1, :2] - peg[:2], axis=1)
+    assert np.all(p[:-1, 2] <= a[2] + craft._RISE_SLOPE * dist + 1e-9)
+    # beside the peg (3 cm off) it is below 20 mm, where the straight climb was at 25
+    near = int(np.argmin(dist))
+    assert p[near, 2] < 0.02
+    # the yaw turns the shorter way round (through pi, not through 0)
+    assert np.all(np.abs(np.diff(np.unwrap([-1.85, *yaws]))) < 0.2)
+    # a climb away from the fixture that is under the slope already is left as it is
+    far = np.array([0.5, 0.5, 0.0])
+    kept, _ = craft._climb(a, b, 0.0, 0.0, far)
+    assert len(kept) == 1 and np.allclose(kept[0], b)

@@ -13,6 +13,7 @@ from compiler.board.primitives import (
     cable_point,
     follower_grasp_point,
     initial_grasps,
+    leader_side,
     unimanual,
 )
 
@@ -91,15 +92,45 @@ def test_wrap_against_the_turn_goes_the_long_way():
 
 
 def test_bimanual_goal_eq6():
-    g = bimanual_goal(np.array([0.2, 0.1, 0]), math.pi / 2, True, Z0, P)
+    g = bimanual_goal(np.array([0.2, 0.1, 0]), math.pi / 2, 1.0, Z0, P)
     np.testing.assert_allclose(g, [0.2, 0.1 + P.gamma, 0.045], atol=1e-12)
-    f = bimanual_goal(np.array([0.2, 0.1, 0]), math.pi / 2, False, Z0, P)
+    f = bimanual_goal(np.array([0.2, 0.1, 0]), math.pi / 2, -1.0, Z0, P)
     np.testing.assert_allclose(f, [0.2, 0.1 - P.gamma, 0.045], atol=1e-12)
+    with pytest.raises(ValueError, match="side"):
+        bimanual_goal(np.array([0.2, 0.1, 0]), 0.0, 0.5, Z0, P)
+
+
+def test_the_leader_holds_the_clip_end_away_from_the_cable_source():
+    clip = np.array([0.2, 0.1, 0.0])
+    # the cable comes from the west (x < 0.2) into a clip along x: the leader east,
+    # whichever arm leads, so the follower's grasp needs no fold back past the clip
+    for right in (True, False):
+        assert leader_side(np.array([0.1, 0.08]), clip, np.array([0.1, 0.3]), 0.0, right) == 1.0
+        assert leader_side(np.array([0.3, 0.12]), clip, np.array([0.4, 0.3]), 0.0, right) == -1.0
+    # a channel along y: the sign follows its direction
+    assert leader_side(np.array([0.2, 0.3]), clip, np.array([0.3, 0.0]), math.pi / 2, True) == -1.0
+    # square beside the channel: the route's next fixture decides, then the arm
+    assert leader_side(np.array([0.2, 0.0]), clip, np.array([0.1, 0.3]), 0.0, True) == -1.0
+    assert leader_side(np.array([0.2, 0.0]), clip, np.array([0.2, 0.3]), 0.0, True) == 1.0
+    assert leader_side(np.array([0.2, 0.0]), clip, np.array([0.2, 0.3]), 0.0, False) == -1.0
 
 
 def test_follower_grasp_eq7():
     p = follower_grasp_point(np.zeros(3), np.array([0.1, 0.2, 0.05]), P)
     np.testing.assert_allclose(p, 0.6 * np.array([0.1, 0.2, 0.05]), atol=1e-12)
+
+
+def test_the_follower_grasps_short_of_the_clip():
+    # the leader holds the far end of a clip at x = 0.2: the cable estimate runs over
+    # the clip, and the grasp stops abreast of the follower's goal on the near side
+    g2 = np.array([0.25, 0.0, 0.045])
+    g4 = np.array([0.15, 0.02, 0.045])
+    p = follower_grasp_point(np.zeros(3), g2, P, short_of=g4)
+    np.testing.assert_allclose(p, 0.6 * g2, atol=1e-12)  # tau = 0.6 is before it
+    p = follower_grasp_point(np.zeros(3), g2, P, short_of=np.array([0.1, 0.0, 0.0]))
+    np.testing.assert_allclose(p, 0.4 * g2, atol=1e-12)
+    p = follower_grasp_point(np.zeros(3), g2, P, short_of=np.array([-0.1, 0.0, 0.0]))
+    np.testing.assert_allclose(p, np.zeros(3), atol=1e-12)  # never behind the fixture
 
 
 def test_initial_grasps_on_a_straight_cable():

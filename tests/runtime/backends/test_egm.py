@@ -70,7 +70,7 @@ def test_a_program_runs_with_joint_mapping_sequence_numbers_and_timing():
     with peer, backend:
         result = execute(program, backend)
         stats = backend.stats
-        time.sleep(0.02)  # the peer takes in the last answer
+        time.sleep(0.2)  # the peer takes in the last answer (a loaded machine is slow to)
     assert isinstance(result, Finished), result
     for arm, state in peer.result["arms"].items():
         # the peer saw every set-point in ABB axis order: the external joint is axis 7
