@@ -490,11 +490,15 @@ def plan_craft(
             above = np.array([fx.xyz[0], fx.xyz[1], lift])
             down = np.array([fx.xyz[0], fx.xyz[1], z0 + 0.5 * p.h])
             yaw = _yaw(prev, fx.xyz)
+            # away from the last fixture under the glide slope too: climbing straight
+            # from beside F1 to the connector, the leader drew the cable over F1's top
+            # (11-board-tier1-short seeds 0 and 2)
+            up, up_yaws = _climb(arms.p[leader], above, arms.yaw[leader], yaw, prev)
             steps.append(
                 Step(
                     "connector",
                     fx.id,
-                    MappingProxyType({leader: arms.path(leader, [above, down], [yaw, yaw])}),
+                    MappingProxyType({leader: arms.path(leader, [*up, down], [*up_yaws, yaw])}),
                     leader=leader,
                 )
             )
