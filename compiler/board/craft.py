@@ -286,6 +286,28 @@ def _climb(
     return pts, yaws
 
 
+_LAY_CLEAR_M = 0.05
+"""Where the follower lays the cable down after F1: its centre at least this far from
+F1's [m], so its 50 mm cage ends 25 mm from it (a peg's 10 mm, the cable and room for
+the open jaws)."""
+
+
+def _lay_point(f0: np.ndarray, f1: np.ndarray) -> tuple[np.ndarray, float]:
+    """The follower's lay point on the line F0 -> F1, (x, y) [m], and the yaw along it.
+
+    Half-way, as CRAFT's initial grasp has it, or nearer F0 where that leaves the cage
+    within :data:`_LAY_CLEAR_M` of F1 (F0, the connector holding the cable's end, can
+    take the cage's other end).
+    """
+    a, b = np.asarray(f0, dtype=float)[:2], np.asarray(f1, dtype=float)[:2]
+    length = float(np.linalg.norm(b - a))
+    if length <= 1e-9:
+        return a.copy(), 0.0
+    u = (b - a) / length
+    along = max(0.0, min(0.5 * length, length - _LAY_CLEAR_M))
+    return a + along * u, math.atan2(float(u[1]), float(u[0]))
+
+
 def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     u, v = b[:2] - a[:2], c[:2] - b[:2]
     return math.degrees(math.atan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
@@ -512,13 +534,18 @@ def plan_craft(
                 # next to F1, the cable fell onto the peg's top (21-board-tier2-loop
                 # seed 1: 5.5 mm inside the peg's radius at z = 34 mm, on its 30 mm top)
                 down = np.array([*arms.p[follower][:2], pick_z])
+                lay_yaw = arms.yaw[follower]
+                if i == 1:
+                    # onto the straight cable from F0 to F1, its cage along it and clear
+                    # of F1: laid where it grasped the cable as it lay at the start, the
+                    # open cage reached over F1 and carried the wrap up off it as it
+                    # rose (22-board-tier2-clips seed 0)
+                    down[:2], lay_yaw = _lay_point(xyz[0], fx.xyz)
                 steps.append(
                     Step(
                         "lay",
                         fx.id,
-                        MappingProxyType(
-                            {follower: arms.path(follower, [down], [arms.yaw[follower]])}
-                        ),
+                        MappingProxyType({follower: arms.path(follower, [down], [lay_yaw])}),
                         leader=leader,
                     )
                 )

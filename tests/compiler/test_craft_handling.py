@@ -40,6 +40,25 @@ def test_the_follower_lays_the_cable_down_before_it_lets_go_after_f1():
     assert plan.steps[k + 1].kind == "release" and plan.steps[k + 1].grip == {arm: "open"}
 
 
+def test_the_follower_lays_its_cage_on_the_cable_from_f0_to_f1_clear_of_f1():
+    from compiler.board.craft import _LAY_CLEAR_M
+
+    for stem, short in (("22-board-tier2-clips", True), ("11-board-tier1-short", False)):
+        job, plan = _plan(stem)
+        f0, f1 = (f.xyz[:2] for f in job.route_fixtures()[:2])
+        lay = next(s for s in plan.steps if s.kind == "lay")
+        (_, keys), *_ = lay.moves.items()
+        end = keys.p[-1, :2]
+        u = (f1 - f0) / np.linalg.norm(f1 - f0)
+        v = end - f0
+        assert abs(float(u[0] * v[1] - u[1] * v[0])) < 1e-9  # on the line F0 -> F1
+        assert math.isclose(keys.yaw[-1] % (2 * math.pi), math.atan2(u[1], u[0]) % (2 * math.pi))
+        if short:  # 81 mm apart: nearer F0, 50 mm from F1
+            assert math.isclose(float(np.linalg.norm(f1 - end)), _LAY_CLEAR_M)
+        else:  # 117 mm apart: half-way
+            np.testing.assert_allclose(end, 0.5 * (f0 + f1), atol=1e-12)
+
+
 def test_g1_stays_on_the_board_after_the_first_fixture():
     _, plan = _plan("12-board-tier1-pegs")
     uni = [s for s in plan.steps if s.kind == "unimanual"]
