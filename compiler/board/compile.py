@@ -414,7 +414,11 @@ def _joint_transit(
     q_end: np.ndarray,
     ik: IKOptions,
 ) -> np.ndarray | None:
-    """A joint-space move from ``q0`` to ``q_end``, or the swing over when it dips; or None."""
+    """A joint-space move from ``q0`` to ``q_end``, or the swing over (or None).
+
+    The swing over (:func:`_via_high`) where the move would dip below its ends or stray
+    sideways near the board (:func:`_sweeps_low`).
+    """
     floor = min(float(p[0, 2]), float(p[-1, 2])) - _DIP_M
     # fine enough that the tool path between samples is their straight join
     n = max(len(p), int(np.ceil(np.abs(q_end - q0).max() / _JOINT_STEP_RAD)) + 1)
