@@ -247,12 +247,14 @@ def _g1(g1: np.ndarray, i: int, z_low: float) -> np.ndarray:
     return np.array([g1[0], g1[1], z_low])
 
 
-_RISE_SLOPE = 0.3
+_RISE_SLOPE = 0.2
 """How steeply the leader may climb away from the fixture the cable last went
-round [m of height per m of distance on the board]: about 17 degrees. Rising
+round [m of height per m of distance on the board]: about 11 degrees. Rising
 straight from G1 to G2, the leader passed 3 cm from the peg it had just wrapped at
 25-31 mm, and the cable's wrap slid up the 30 mm peg and off its top
-(21-board-tier2-loop seed 0, F1 during F2's primitive)."""
+(21-board-tier2-loop seed 0, F1 during F2's primitive). With 0.3 the CRAFT examples
+routed a little less (the sum of their mean completions over seeds 0-2: 3.81
+against 4.02)."""
 
 _RISE_STEP_M = 0.01
 """Spacing of the keys of a climb that follows the glide slope [m]."""

@@ -66,7 +66,9 @@ def test_g1_stays_on_the_board_after_the_first_fixture():
     first, second = (next(iter(s.moves.values())) for s in uni)
     assert math.isclose(first.p[1, 2], LIFT)  # eq. 1 for F1: only the connector behind
     assert math.isclose(second.p[1, 2], PICK_Z)  # G1 after F1: low
-    assert math.isclose(second.p[2, 2], LIFT)  # and up at G2, beside the next fixture
+    # and up at G2, beside the next fixture, under the glide slope from F1 on the way
+    k2 = next(k for k in range(2, len(second.p)) if math.isclose(second.p[k, 2], LIFT))
+    assert np.all(second.p[2:k2, 2] < LIFT)
 
 
 def test_a_swap_takes_the_cable_off_the_board():
