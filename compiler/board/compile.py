@@ -243,17 +243,24 @@ _DIP_M = 0.005
 """How far a joint-space transit's tool may sink below the lower of its two ends [m]."""
 
 
-def _dips(arm: ArmModel, cell: cells.Cell, qs: np.ndarray, floor_m: float) -> bool:
-    """Whether a joint-space move's tool sinks below ``floor_m`` (work-frame z) [m].
+def _tool_work(arm: ArmModel, cell: cells.Cell, qs: np.ndarray) -> np.ndarray:
+    """The tool's positions along a joint-space move, work frame [m], (M, 3).
+
+    About 60 samples of ``qs`` and its last, enough for the checks below.
+    """
+    Tbw = T_base_work(cell)
+    p_base = arm.tool_positions(np.vstack([qs[:: max(1, len(qs) // 60)], qs[-1:]]))  # (M, 3)
+    return np.asarray((p_base - Tbw[:3, 3]) @ Tbw[:3, :3])
+
+
+def _dips(p_work: np.ndarray, floor_m: float) -> bool:
+    """Whether a joint-space move's tool (:func:`_tool_work`) sinks below ``floor_m`` [m].
 
     A joint-space move between two poses above the board can swing the tool down
     through the cable lying on it (and scoop it up, open, before the grasp): such a
     move is not taken as it is.
     """
-    Tbw = T_base_work(cell)
-    p_base = arm.tool_positions(np.vstack([qs[:: max(1, len(qs) // 60)], qs[-1:]]))  # (M, 3)
-    z_work = (p_base - Tbw[:3, 3]) @ Tbw[:3, :3][:, 2]
-    return bool(z_work.min() < floor_m)
+    return bool(p_work[:, 2].min() < floor_m)
 
 
 _LOW_M = 0.045
@@ -264,8 +271,8 @@ _LOW_STRAY_M = 0.01
 """How far a joint-space transit's tool may stray sideways below :data:`_LOW_M` [m]."""
 
 
-def _sweeps_low(arm: ArmModel, cell: cells.Cell, qs: np.ndarray, p_low: np.ndarray) -> bool:
-    """Whether a joint-space move's tool strays sideways near the board.
+def _sweeps_low(p_work: np.ndarray, p_low: np.ndarray) -> bool:
+    """Whether a joint-space move's tool (:func:`_tool_work`) strays sideways near the board.
 
     Below :data:`_LOW_M` the tool must stay within :data:`_LOW_STRAY_M` of the
     vertical over ``p_low`` (the lower end, work frame). A retreat from the board that
@@ -273,9 +280,6 @@ def _sweeps_low(arm: ArmModel, cell: cells.Cell, qs: np.ndarray, p_low: np.ndarr
     the cable had just been wrapped round, and carried the cable up off it
     (12-board-tier1-pegs seed 1).
     """
-    Tbw = T_base_work(cell)
-    p_base = arm.tool_positions(np.vstack([qs[:: max(1, len(qs) // 60)], qs[-1:]]))
-    p_work = (p_base - Tbw[:3, 3]) @ Tbw[:3, :3]
     low = p_work[:, 2] < _LOW_M
     if not np.any(low):
         return False
@@ -347,7 +351,7 @@ def _via_high(
         n = int(np.ceil(np.abs(down[0] - q_up).max() / _JOINT_STEP_RAD)) + 1
         s_lin = np.linspace(0.0, 1.0, max(n, 2))[:, None]
         swing = (1.0 - s_lin) * q_up + s_lin * down[0]
-        if _dips(arm, cell, swing, floor_m):
+        if _dips(_tool_work(arm, cell, swing), floor_m):
             continue
         return np.vstack([rise, swing[1:], down[1:]])
     return None
@@ -425,7 +429,8 @@ def _joint_transit(
     s_lin = np.linspace(0.0, 1.0, n)[:, None]
     qs_joint = (1.0 - s_lin) * q0 + s_lin * q_end
     p_low = p[0] if float(p[0, 2]) <= float(p[-1, 2]) else p[-1]
-    if not _dips(arm, cell, qs_joint, floor) and not _sweeps_low(arm, cell, qs_joint, p_low):
+    p_work = _tool_work(arm, cell, qs_joint)
+    if not _dips(p_work, floor) and not _sweeps_low(p_work, p_low):
         return qs_joint
     # swing over at the higher end's height, then straight down the keys' end
     return _via_high(arm, cell, p, q_pt, q0, q_end, floor, ik, arm.new_data())

@@ -232,6 +232,20 @@ def _near_other(job: BoardJob, pt: np.ndarray, allowed: tuple[int, ...], clear_m
     )
 
 
+def _cable_leaves(
+    job: BoardJob, fix: Fixture, sign: int, to: np.ndarray, p: CraftParams
+) -> np.ndarray:
+    """Where the cable leaves fixture ``fix`` towards ``to``, at the cable's height (x, y, z).
+
+    The fixture's centre, or, for a wrapped peg or C-clip, :func:`_leaving_point`.
+    """
+    out = np.array([fix.xyz[0], fix.xyz[1], fix.xyz[2] + 0.5 * job.cable.diameter_m])
+    if fix.type in ("peg", "cclip"):
+        rho = p.r + 0.5 * job.cable.diameter_m
+        out[:2] = _leaving_point(fix, sign, to, rho)
+    return out
+
+
 def _g1(g1: np.ndarray, i: int, z_low: float) -> np.ndarray:
     """G1 of the primitive for route entry ``i``: eq. 1, but on the board after a fixture.
 
@@ -441,12 +455,9 @@ def plan_craft(
                 i,
                 z0 + p.low_m if p.low_m > 0.0 else z0,
             )
-            # where the cable leaves the last fixture: its centre, or its tangent point
-            # when the cable was wrapped round it (on the way to the clip)
-            source = np.array([prev[0], prev[1], z0 + 0.5 * job.cable.diameter_m])
-            if route[i - 1].type in ("peg", "cclip"):
-                rho = p.r + 0.5 * job.cable.diameter_m
-                source[:2] = _leaving_point(route[i - 1], signs[i - 1], fx.xyz, rho)
+            # the clip's end away from where the cable leaves the last fixture (heading
+            # for the clip)
+            source = _cable_leaves(job, route[i - 1], signs[i - 1], fx.xyz, p)
             side = leader_side(source, fx.xyz, nxt, yaw_clip, leader == "right")
             g2 = bimanual_goal(fx.xyz, yaw_clip, side, z0, p)
             up, up_yaws = _climb(g1, g2, _yaw(prev, g1), yaw_clip, prev)
@@ -463,10 +474,7 @@ def plan_craft(
             # The follower descends to half the fixture height: descending to that
             # estimate's height instead (28 mm) inserted the clip in no trial of
             # 23-board-tier2-uclip seeds 0-2, at 15 mm in two of three
-            p_from = np.array([prev[0], prev[1], z0 + 0.5 * job.cable.diameter_m])
-            if route[i - 1].type in ("peg", "cclip"):
-                rho = p.r + 0.5 * job.cable.diameter_m
-                p_from[:2] = _leaving_point(route[i - 1], signs[i - 1], g2, rho)
+            p_from = _cable_leaves(job, route[i - 1], signs[i - 1], g2, p)
             g4 = bimanual_goal(fx.xyz, yaw_clip, -side, z0, p)
             grasp_pt = follower_grasp_point(p_from, g2, p, short_of=g4)
             # over the cable the leader holds at the transit height: arriving at that
