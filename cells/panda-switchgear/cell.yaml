@@ -61,7 +61,11 @@ trajectories:
   max_step_rad: 0.05        # eq. 5: largest rotation between two samples
   approach_offset_m: 0.03   # Fix: lateral offset beside the clamp
   approach_side: 1          # Fix: 1 approaches on the left of the wiring, -1 on the right
-  lift_height_m: 0.04       # height over a clamp or clip when the cable is carried over it
+  lift_height_m: 0.025      # Fix: height over a clamp when the cable is carried over it: the
+                            #   fingers' 15 mm below the tool point over the clamp's ~7 mm
+                            #   throat, and low enough not to pull the cable back out of the
+                            #   clamp before (at 40 mm it did, 10 cm on; README "Parameters")
+  uclip_lift_m: 0.04        # U-clip: height over the clip when the cable is carried over it
   overshoot_m: 0.03         # how far past the clamp the cable is lowered in
   insert_depth_m: 0.005     # depth below the point at the bottom of an insertion
   corner_blend_m: 0.04      # corner rounding: corner-to-Bezier-end distance (eq. 2)

@@ -102,6 +102,7 @@ trajectories:
   approach_offset_m: 0.03
   approach_side: 1
   lift_height_m: 0.04
+  uclip_lift_m: 0.04
   overshoot_m: 0.03
   insert_depth_m: 0.005
   corner_blend_m: 0.04

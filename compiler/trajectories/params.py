@@ -27,8 +27,11 @@ class TrajectoryParams:
         approach_offset_m: Fix: lateral offset of the approach beside the clamp [m].
         approach_side: Fix: +1 approaches on the left of the wiring direction, -1 on
             the right.
-        lift_height_m: height above the clamp (clip) at which the cable is carried
-            over it [m] (Fix, U-clip; a CornerFix rises ``corner_lift_m``).
+        lift_height_m: Fix: height above the clamp at which the cable is carried
+            over it [m] (a CornerFix rises ``corner_lift_m``). Low enough that the
+            lift does not pull the cable back out of the clamp before it.
+        uclip_lift_m: U-clip: height above the clip at which the cable is carried
+            over its walls [m].
         overshoot_m: distance past the clamp (clip) along the wiring at which the
             gripper lowers the cable in, so that fingers and clamp never meet [m].
         insert_depth_m: how far below the labelled point the gripper goes at the
@@ -68,7 +71,8 @@ class TrajectoryParams:
     max_step_rad: float = 0.05
     approach_offset_m: float = 0.03
     approach_side: float = 1.0
-    lift_height_m: float = 0.04
+    lift_height_m: float = 0.025
+    uclip_lift_m: float = 0.04
     overshoot_m: float = 0.03
     insert_depth_m: float = 0.005
     corner_blend_m: float = 0.04
@@ -90,6 +94,7 @@ class TrajectoryParams:
             "max_step_rad",
             "approach_offset_m",
             "lift_height_m",
+            "uclip_lift_m",
             "max_elongation_m",
             "corner_lift_m",
         )

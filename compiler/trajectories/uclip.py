@@ -22,7 +22,7 @@ def uclip(
 ) -> Keys:
     """Carry the cable over a U-clip and press it straight down into the channel.
 
-    The gripper rises on its way to ``lift_height_m`` above a point ``overshoot_m``
+    The gripper rises on its way to ``uclip_lift_m`` above a point ``overshoot_m``
     past the clip along the wiring, so the taut cable passes over the clip's walls
     (it is at that height before the fingers' front end comes within
     ``fixture_clearance_m`` of the clip point, ours), then descends vertically to
@@ -36,11 +36,11 @@ def uclip(
     d = horizontal_unit(p_clip - p_start, "the approach to the U-clip")
     q = yaw_quat(yaw(d)) if q_clip is None else np.asarray(q_clip, dtype=float)
     ahead = p_clip + fitting_overshoot(p_clip, d, params, p_next, next_name) * d
-    above = ahead + params.lift_height_m * Z_UP
+    above = ahead + params.uclip_lift_m * Z_UP
     bottom = ahead - params.insert_depth_m * Z_UP
     # up at the lift height before the fingers' front end reaches the clip (ours)
     short = params.finger_half_length_m + params.fixture_clearance_m
-    before = p_clip - short * d + params.lift_height_m * Z_UP
+    before = p_clip - short * d + params.uclip_lift_m * Z_UP
     if float(np.dot(before - p_start, d)) > 0.0:
         p = np.vstack([p_start, before, above, bottom])
         qs = np.vstack([q_start, q, q, q])

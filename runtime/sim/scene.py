@@ -476,7 +476,7 @@ def _path_fixtures(job: PathJob, params: SimParams) -> list[SceneFixture]:
         base = np.array([p.xyz[0], p.xyz[1], 0.0])
         if p.label in ("fix", "cornerfix"):
             # the clamp's slot: narrower than the cable, its bottom at the point's height
-            out.append(SceneFixture(p.index, "clamp", base, yaw, 0.45 * d, float(p.xyz[2]), 0.01))
+            out.append(SceneFixture(p.index, "clamp", base, yaw, 0.47 * d, float(p.xyz[2]), 0.01))
         elif p.label in ("corner", "peg"):
             out.append(SceneFixture(p.index, "peg", base, yaw, 0.008, H + float(p.xyz[2])))
         elif p.label == "uclip":
@@ -503,9 +503,13 @@ def _fixture_xml(f: SceneFixture, T_base_work: np.ndarray, d: float, fingers: bo
         half = f.half_length_m
         gap = f.radius_m
         base_h = 0.0
+        throat = gap
         if f.type == "clamp":
-            # a slot narrower than the cable: the cable is pressed in and held
+            # a snap-in slot: a seat a little wider than the cable, under a throat
+            # narrower than it (``radius_m``); pressed through the throat the cable
+            # snaps into the seat and a pull has to squeeze it back out
             base_h = max(H - 0.5 * d, 0.0)
+            gap = 0.5 * d + _SEAT_PLAY_M
         mat = {"uclip": "uclip", "yclip": "yclip", "connector": "connector", "clamp": "clamp"}[
             f.type
         ]
@@ -515,9 +519,21 @@ def _fixture_xml(f: SceneFixture, T_base_work: np.ndarray, d: float, fingers: bo
             out.append(
                 f"<geom {_attrs(type='box', pos=[0, y, top / 2], size=[half, wall / 2, top / 2], material=mat, **solid)}/>"
             )
-            if f.type in ("yclip", "clamp"):
-                # a flared mouth (Y-clip) or chamfered lips (clamp) above the walls
-                flare = 0.006 if f.type == "yclip" else 0.003
+            if f.type == "clamp":
+                # the throat: a ramp from the seat's top edge up and out, narrower
+                # than the cable at its foot; the cable slides down it, is squeezed
+                # through the foot and snaps into the seat, whose square edge then
+                # holds it against a pull up
+                a, b, tilt = 0.001, 0.0025, _RAMP_TILT_RAD
+                cy = throat + a * math.cos(tilt) + b * math.sin(tilt)
+                cz = top - a * math.sin(tilt) + b * math.cos(tilt)
+                out.append(
+                    f"<geom {_attrs(type='box', pos=[0, sign * cy, cz], euler=[-sign * tilt, 0, 0], size=[half, a, b], material=mat, **solid)}/>"
+                )
+                continue
+            if f.type == "yclip":
+                # a flared mouth above the walls
+                flare = 0.006
                 tilt = sign * math.radians(35.0)
                 out.append(
                     f"<geom {_attrs(type='box', pos=[0, y + sign * flare * math.sin(abs(tilt)), top + flare * math.cos(tilt) * 0.9], euler=[tilt, 0, 0], size=[half, wall / 2, flare], material=mat, **solid)}/>"
@@ -549,6 +565,12 @@ _MATERIALS = """
 <material name="cable" rgba=".85 .15 .1 1"/>
 """
 
+
+_SEAT_PLAY_M = 0.0002
+"""A clamp's seat is this much wider than the cable on each side [m]."""
+
+_RAMP_TILT_RAD = math.radians(20.0)
+"""A clamp's throat ramp leans this far out from the vertical [rad]."""
 
 _PATH_BEHIND_M = 0.04
 """A path job's cable is fixed this far behind its start point [m]."""

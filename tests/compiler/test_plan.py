@@ -39,13 +39,17 @@ def test_bench_operations():
     plan = build_plan(jobs.load(Path(__file__).parents[2] / "examples" / "01-bench.yaml"))
     assert [op.kind for op in plan.operations] == ["start", "fix", "cornerfix", "fix", "fix", "end"]
     xyz = plan.job.xyz
-    assert np.linalg.norm(xyz[1] - xyz[0]) == pytest.approx(0.46)  # paper: 46 cm to clamp 1
+    # the paper's 46 cm to clamp 1 less the 4 cm the track's box has no room for: the
+    # full Fix needs 54 mm from clamp 1 to the corner peg (README "The examples")
+    assert np.linalg.norm(xyz[1] - xyz[0]) == pytest.approx(0.42)
+    # with the room, clamp 1's Fix goes all the way in, not stopping over the clamp
+    assert plan.trajectories[1].p[-1][2] == pytest.approx(xyz[1][2] - plan.params.insert_depth_m)
     assert sum(op.kind in ("fix", "cornerfix") for op in plan.operations) == 4
 
 
 def test_the_tool_slides_along_the_cable_between_fixes_only():
     # tension control runs where the tool moves along the wiring (the point frame's x):
-    # on the bench's 46 cm run to clamp 1, not on its Fix's lift, arc and insertion
+    # on the bench's 42 cm run to clamp 1, not on its Fix's lift, arc and insertion
     from compiler.pipeline import sliding_samples
 
     plan = build_plan(jobs.load(Path(__file__).parents[2] / "examples" / "01-bench.yaml"))
@@ -148,9 +152,16 @@ def _job(points, job_id="TIGHT-1"):
     )
 
 
-def test_bench_fix_before_the_corner_peg_is_shortened():
-    """Clamp 1 of the bench lies 40 mm before the corner peg: the Fix lowers short of it."""
-    plan = build_plan(jobs.load(Path(__file__).parents[2] / "examples" / "01-bench.yaml"))
+def test_a_fix_40mm_before_the_corner_peg_is_shortened():
+    """A clamp 40 mm before the corner peg: the Fix lowers short of it, over the clamp."""
+    points = [
+        ("start", [0.32, 0.0, 0.06]),
+        ("fix", [0.32, 0.46, 0.06]),
+        ("corner", [0.32, 0.50, 0.06]),
+        ("fix", [0.24, 0.50, 0.06]),
+        ("end", [0.10, 0.50, 0.06]),
+    ]
+    plan = build_plan(_job(points), CELL)
     P = plan.params
     keys = plan.trajectories[1]
     clamp, peg = plan.job.points[1].xyz, plan.job.points[2].xyz

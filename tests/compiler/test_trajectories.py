@@ -143,9 +143,12 @@ def test_cornerfix_elongation_length_and_rotation():
         np.testing.assert_allclose(x_axis[:2], radial, atol=1e-9)
     # it rises to corner_lift_m above the clamp (not the Fix's lift height: under the
     # peg's top), then lowers ahead of the clamp
-    assert P.corner_lift_m < P.lift_height_m
-    np.testing.assert_allclose(keys.p[-2], p_end + np.array([0, 0, P.corner_lift_m]), atol=ATOL)
-    assert keys.p[:, 2].max() == pytest.approx(max(start[2], p_end[2] + P.corner_lift_m))
+    high = P.with_overrides({"lift_height_m": 0.06})
+    for params in (P, high):
+        keys = cornerfix(start, Q0, peg, clamp, params)
+        rise = p_end + np.array([0, 0, P.corner_lift_m])
+        np.testing.assert_allclose(keys.p[-2], rise, atol=ATOL)
+        assert keys.p[:, 2].max() == pytest.approx(max(start[2], p_end[2] + P.corner_lift_m))
     np.testing.assert_allclose(keys.p[-1], p_end + np.array([0, 0, -P.insert_depth_m]), atol=ATOL)
     assert np.all(np.diff(arc[:, 2]) >= -1e-12)
 
@@ -187,10 +190,13 @@ def test_uclip_is_a_vertical_insertion():
     keys = uclip(np.zeros(3), Q0, clip, P)
     before, above, bottom = keys.p[1], keys.p[2], keys.p[3]
     np.testing.assert_allclose(above[:2], bottom[:2], atol=ATOL)
-    assert above[2] == pytest.approx(0.05 + P.lift_height_m)
+    assert above[2] == pytest.approx(0.05 + P.uclip_lift_m)
     assert bottom[2] == pytest.approx(0.05 - P.insert_depth_m)
     # up at the lift height before the fingers' front end comes near the clip
-    assert before[2] == pytest.approx(0.05 + P.lift_height_m)
+    assert before[2] == pytest.approx(0.05 + P.uclip_lift_m)
+    # the U-clip's own lift, not the Fix's
+    low = uclip(np.zeros(3), Q0, clip, P.with_overrides({"lift_height_m": 0.01}))
+    np.testing.assert_allclose(low.p, keys.p)
     reach = before[0] + P.finger_half_length_m
     assert reach == pytest.approx(clip[0] - P.fixture_clearance_m, abs=ATOL)
 

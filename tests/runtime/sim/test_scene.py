@@ -86,3 +86,42 @@ def test_a_board_jobs_fixtures_touch_the_cable_only():
         g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("fixture")
     ]
     assert not any(_collide(m, p, g) for p in pads for g in fixture_geoms)
+
+
+def _piece_in_clamp(throat: float, z0: float, pushes: list[tuple[float, int]]) -> list[float]:
+    """A 40 mm piece of a 4 mm cable on a slide across a clamp; its height after each push."""
+    from runtime.sim.scene import CABLE_BIT, SOLID_BIT, SceneFixture, _fixture_xml
+
+    d = 0.004
+    clamp = SceneFixture(1, "clamp", np.zeros(3), 0.0, throat * d, 0.06, 0.01)
+    xml = f"""<mujoco><compiler angle="radian"/><asset><material name="clamp"/></asset>
+<option timestep="0.001" integrator="discrete" cone="elliptic" impratio="10"/>
+<default><geom solref="0.002 1" solimp="0.95 0.99 0.001"/></default>
+<worldbody>{_fixture_xml(clamp, np.eye(4), d, False)}
+<body name="piece" pos="0 0 {z0}"><joint type="slide" axis="0 0 1" damping="0.01"/>
+<geom type="capsule" fromto="-0.02 0 0 0.02 0 0" size="{d / 2}" mass="0.0012"
+ friction="0.4 0.005 0.0001" contype="{CABLE_BIT}" conaffinity="{SOLID_BIT}"/></body>
+</worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d_ = mujoco.MjData(m)
+    body = m.body("piece").id
+    heights = []
+    for force, ticks in pushes:
+        d_.xfrc_applied[body, 2] = force
+        for _ in range(ticks):
+            mujoco.mj_step(m, d_)
+        heights.append(float(d_.xpos[body, 2]))
+    return heights
+
+
+def test_a_clamp_takes_the_cable_in_easily_and_holds_it_against_a_pull():
+    """The snap-in clamp: a light push through its throat seats the cable, its centre
+    at the clamp point (0.06 m); a pull that lifts a cable out of a plain slot does not
+    lift it out, a strong one does."""
+    throat = 0.47  # the scene's clamps: the throat 0.94 of the cable's diameter
+    seated, held = _piece_in_clamp(throat, 0.068, [(-0.1, 1000), (0.2, 1000)])
+    assert seated == pytest.approx(0.06, abs=5e-4)
+    assert held < 0.063  # drawn up against the throat's foot (0.062 m), not through it
+    assert _piece_in_clamp(throat, 0.068, [(-0.1, 1000), (1.0, 1000)])[-1] > 0.065
+    # without the throat the same 0.2 N lifts it straight out
+    assert _piece_in_clamp(0.55, 0.060, [(0.2, 1000)])[-1] > 0.065

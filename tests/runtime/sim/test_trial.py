@@ -144,3 +144,14 @@ def test_motorcycle_grasps_the_cable_where_it_lies_and_holds_it_onto_the_route()
             )
         assert fb.truth is not None
         assert fb.truth["holding"] == {"right": True, "left": True}
+
+
+def test_the_switchgear_bench_routes_completely():
+    bench = ROOT / "examples" / "01-bench.yaml"
+    trial = simulate(jobs.load(bench), seed=1)
+    assert trial.result.ok
+    report = trial.report()
+    assert report["completion_ratio"] == 1.0, report["fixtures"]
+    assert report["completion_ratio_initial"] == 0.0
+    assert report["execution_time_s"] <= 5.0 * len(report["fixtures"])
+    assert report["tension"]["drops"] == 0
