@@ -67,7 +67,9 @@ trajectories:
                             #   clamp before (at 40 mm it did, 10 cm on; README "Parameters")
   uclip_lift_m: 0.04        # U-clip: height over the clip when the cable is carried over it
   overshoot_m: 0.03         # how far past the clamp the cable is lowered in
-  insert_depth_m: 0.005     # depth below the point at the bottom of an insertion
+  insert_depth_m: 0.010     # depth below the point at the bottom of an insertion: 10 mm,
+                            #   not 5, so the cable is drawn into the clamp along its whole
+                            #   length (README "Parameters")
   corner_blend_m: 0.04      # corner rounding: corner-to-Bezier-end distance (eq. 2)
   # Fingers against the track's fixtures (ours, not the paper's; README "Parameters"):
   finger_half_length_m: 0.015  # half the 30 mm finger pads (sim.gripper.length_m)

@@ -74,7 +74,7 @@ class TrajectoryParams:
     lift_height_m: float = 0.025
     uclip_lift_m: float = 0.04
     overshoot_m: float = 0.03
-    insert_depth_m: float = 0.005
+    insert_depth_m: float = 0.010
     corner_blend_m: float = 0.04
     finger_half_length_m: float = 0.015
     fixture_clearance_m: float = 0.013
