@@ -11,7 +11,8 @@
   both on actuated slide joints, their geoms given priority so their friction wins;
 - the fixtures of a board job (pegs, C-clips, U-clips with two walls, Y-clips with a
   flared mouth, connectors) or, for a path job, the switchgear track's snap-in clamps
-  (a slot narrower than the cable with chamfered lips), corner pegs and U-clips;
+  (a snap-in slot: a throat narrower than the cable over a seat a little wider), corner
+  pegs and U-clips;
 - the cable as a 1D ``flexcomp`` pinned at its anchor, with edge equalities and
   elasticity, starting in the state :mod:`runtime.sim.cable` draws.
 
@@ -475,7 +476,8 @@ def _path_fixtures(job: PathJob, params: SimParams) -> list[SceneFixture]:
     for p, yaw in zip(job.points, yaws, strict=True):
         base = np.array([p.xyz[0], p.xyz[1], 0.0])
         if p.label in ("fix", "cornerfix"):
-            # the clamp's slot: narrower than the cable, its bottom at the point's height
+            # the clamp's throat 0.94 of the cable's diameter wide; the seated cable's
+            # centre at the point's height
             out.append(SceneFixture(p.index, "clamp", base, yaw, 0.47 * d, float(p.xyz[2]), 0.01))
         elif p.label in ("corner", "peg"):
             out.append(SceneFixture(p.index, "peg", base, yaw, 0.008, H + float(p.xyz[2])))

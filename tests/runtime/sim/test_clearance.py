@@ -26,7 +26,7 @@ from runtime.sim.scene import SceneFixture, build_scene
 ROOT = Path(__file__).resolve().parents[3]
 EXAMPLES = sorted((ROOT / "examples").glob("0*.yaml"))
 PAD_M = 0.004  # the scene's pad thickness
-LIP_M = 0.005  # a clamp's chamfered lips above its walls (scene: 3 mm at 35 deg, ~4.5 mm)
+LIP_M = 0.005  # a clamp's throat ramp above its walls (scene: 5 mm at 20 deg, 4.7 mm)
 MARGIN_M = 0.003  # 1 mm tool tolerance + 2 mm
 OWN_MARGIN_M = 0.001  # the fixture being worked: the tool tolerance
 
