@@ -16,8 +16,9 @@ cannot measure goes into :attr:`Feedback.truth`, for reports and tests only:
 (the cable's tension at its fixed end), ``grip_force_N`` (per arm: the contact force
 between the gripper and the cable), ``grip_vector_N`` (per arm: the cable's force on
 the gripper, base axes), ``holding`` (per arm: the cable touches both fingers, or the
-cage) and ``tactile`` (per arm: the contact points on the gripper's pads, in the
-tool frame).
+cage), ``tactile`` (per arm: the contact points on the gripper's pads, in the
+tool frame) and ``cable_dir`` (per arm: the unit vector along the cable at the
+gripper, towards its anchor, base axes).
 
 Example::
 
@@ -47,7 +48,10 @@ from runtime.backends.base import Backend, Command, Feedback
 from runtime.control import controller_config
 from runtime.sim.scene import Scene, build_scene
 
-__all__ = ["SimBackend"]
+__all__ = ["CABLE_DIR_M", "SimBackend"]
+
+CABLE_DIR_M = 0.02
+"""Over how much of the cable its direction at a gripper is taken [m]."""
 
 
 @dataclass
@@ -123,9 +127,13 @@ class SimBackend(Backend):
         self._q_prev: dict[str, np.ndarray] = {}
         self.on_tick: Callable[[float], None] | None = None
         """Called every 50 ticks with the simulated time [s] (a progress bar)."""
-        self.grip_log: list[tuple[int, dict[str, np.ndarray], dict[str, bool]]] = []
+        self.grip_log: list[
+            tuple[int, dict[str, np.ndarray], dict[str, bool], dict[str, np.ndarray]]
+        ] = []
         """Per command: its tick, each gripper's force from the cable (world axes)
-        [N] and whether it holds the cable (ground truth, for the report)."""
+        [N], whether it holds the cable, and the direction the cable leaves the
+        gripper in towards its anchor (a unit vector, world axes; ground truth, for
+        the report)."""
 
     # -- lifecycle ------------------------------------------------------------------
 
@@ -235,7 +243,12 @@ class SimBackend(Backend):
         feedback = self._feedback(command.tick)
         assert feedback.truth is not None
         self.grip_log.append(
-            (command.tick, feedback.truth["grip_vector_N"], feedback.truth["holding"])
+            (
+                command.tick,
+                feedback.truth["grip_vector_N"],
+                feedback.truth["holding"],
+                feedback.truth["cable_dir"],
+            )
         )
         tension = float(feedback.truth["tension_N"])
         self.max_tension_N = max(self.max_tension_N, tension)
@@ -351,6 +364,23 @@ class SimBackend(Backend):
                 tension = abs(float(d.efc_force[rows[0]]))
         return grips, tension
 
+    def _anchorward(self, nodes: np.ndarray, arm: str) -> np.ndarray:
+        """The unit vector along the cable at an arm's gripper, towards its anchor.
+
+        From the cable's node nearest the tool point to the first node towards the
+        anchor at least :data:`CABLE_DIR_M` from it (world axes): the direction the
+        cable's tension pulls the gripper in, where it holds the cable (the cable
+        need not run through the tool point itself: it may ride low in the fingers).
+        """
+        tcp = np.array(self._d.site(self.scene.arms[arm].tcp_site).xpos)
+        near = int(np.argmin(np.linalg.norm(nodes - tcp, axis=1)))
+        k = near
+        while k > 0 and np.linalg.norm(nodes[k] - nodes[near]) < CABLE_DIR_M:
+            k -= 1
+        v = nodes[k] - nodes[near]
+        n = float(np.linalg.norm(v))
+        return v / n if n > 1e-9 else np.zeros(3)
+
     def _feedback(self, tick: int) -> Feedback:
         import mujoco
 
@@ -380,13 +410,15 @@ class SimBackend(Backend):
         for arm, g in grips.items():
             pts = np.array(g.taxel_points, dtype=float).reshape(-1, 2)
             taxels[arm] = self._taxels[arm].values(pts, np.array(g.taxel_forces, dtype=float))
+        nodes = np.array(self._d.flexvert_xpos)
         truth = {
-            "cable_work": self.cable_work(),
+            "cable_work": self.scene.to_work(nodes),
             "tension_N": tension,
             "grip_force_N": {a: g.force_N for a, g in grips.items()},
             "grip_vector_N": {a: g.vector_N.copy() for a, g in grips.items()},
             "holding": {a: g.holds(self._sides[a]) for a, g in grips.items()},
             "tactile": {a: g.points for a, g in grips.items()},
+            "cable_dir": {a: self._anchorward(nodes, a) for a in grips},
         }
         return Feedback(
             tick=tick,

@@ -1,12 +1,18 @@
 """How well a simulated run held the cable's tension.
 
 The report's ``tension`` and ``wrench_estimate`` fields. The true tension at a
-gripper is the cable's pull on it against the sliding direction, from the
-simulator's contact forces between the cable and the pads:
-``T = -F . d``, with ``d`` the planned tool motion's direction
-(:func:`runtime.control.sliding_directions`). It is taken over a short trailing
-window (:data:`TRUTH_WINDOW_S`, a load cell's bandwidth), because a cable sliding
-between pads sticks and slips vertex by vertex at the simulator's step.
+gripper is the cable's pull on it along the cable, from the simulator's contact
+forces between the cable and the pads: ``T = F . u``, with ``u`` the direction the
+cable leaves the gripper in towards its anchor (the sim backend's ``cable_dir``).
+Where the tool turns a corner the cable does not run along the motion, and the pull
+against the sliding direction, ``-F . d`` with ``d`` the planned tool motion's
+direction (:func:`runtime.control.sliding_directions`), is less than the tension; it
+is what the wrench estimate measures (the paper's controller input), so the
+estimate's error is taken against that. Both are taken over a short trailing window
+(:data:`TRUTH_WINDOW_S`, a load cell's bandwidth), because a cable sliding between
+pads sticks and slips vertex by vertex at the simulator's step. A log without the
+cable's direction (three entries a row) takes the pull against the sliding
+direction for the tension too.
 
 The tension figures count only the ticks where the program turns tension control
 on. Drops count in every run, controlled or not (a board program never controls
@@ -20,7 +26,7 @@ there is not the controller's to remove.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -36,7 +42,9 @@ TRUTH_WINDOW_S = 0.02
 DROP_S = 0.03
 """A gripper closed on the cable that has not touched it for this long dropped it [s]."""
 
-GripLog = Sequence[tuple[int, Mapping[str, np.ndarray], Mapping[str, bool]]]
+GripLog = Sequence[tuple[Any, ...]]
+"""Per tick: ``(tick, force on each gripper [N], whether it holds the cable[, the
+cable's direction towards its anchor at each gripper])``, world (base) axes."""
 
 
 def _trailing_mean(x: np.ndarray, n: int) -> np.ndarray:
@@ -133,8 +141,12 @@ def tension_report(
         dirs = sliding_directions(program.tool_plan[arm])[ticks]
         force = np.array([np.asarray(r[1][arm], dtype=float) for r in rows])
         truth = _trailing_mean(-np.einsum("ij,ij->i", force, dirs), window)
+        tension = truth
+        if all(len(r) > 3 and arm in r[3] for r in rows):
+            along = np.array([np.asarray(r[3][arm], dtype=float) for r in rows])
+            tension = _trailing_mean(np.einsum("ij,ij->i", force, along), window)
         sp = np.asarray(program.tension_setpoint_N, dtype=float)[ticks]
-        errors.append((truth - sp)[on])
+        errors.append((tension - sp)[on])
         setpoints.append(sp[on])
         trace = ctrl.trace()
         limits = getattr(ctrl, "limits", None)

@@ -239,3 +239,50 @@ def test_the_tension_figures_count_time_the_pid_sat_at_an_end_of_its_range(bench
     # controllers that keep no openings: no figures
     plain = tension_report(program, log, [_Trace(arm, program.t, np.zeros(program.samples))])
     assert plain["tension"]["at_widest_opening"] is None
+
+
+def test_the_tension_is_the_pull_along_the_cable_and_the_estimate_is_held_to_the_motion(bench):
+    """Round a corner the cable leaves the gripper 60 deg off the tool's motion: pulled
+    with the set-point along itself, that is the tension, though only half of it
+    acts against the motion, which is what the wrench estimate measures."""
+    from runtime.control import sliding_directions
+
+    _, _, program = bench
+    arm = "panda"
+    on = np.flatnonzero(program.tension_active)
+    sp = float(program.tension_setpoint_N[on[0]])
+    back = -sliding_directions(program.tool_plan[arm])  # towards the anchor on a straight
+    c, s = np.cos(np.radians(60.0)), np.sin(np.radians(60.0))
+    cable = np.column_stack([c * back[:, 0] - s * back[:, 1], s * back[:, 0] + c * back[:, 1]])
+    cable = np.column_stack([cable, back[:, 2]])
+    cable /= np.linalg.norm(cable, axis=1)[:, None]
+    force = sp * cable  # the cable's pull on the gripper, along the cable
+    rows = [(k, {arm: force[k]}, {arm: True}, {arm: cable[k]}) for k in range(program.samples)]
+    half = _Trace(arm, program.t, np.full(program.samples, 0.5 * sp))  # the estimate
+    report = tension_report(program, rows, [half])  # type: ignore[list-item]
+    assert report["tension"]["within_20pct"] == pytest.approx(1.0)
+    assert report["tension"]["rms_error_N"] == pytest.approx(0.0, abs=1e-9)
+    # against the pull along the motion (half the tension, a little more or less where
+    # the motion climbs), not against the tension, 0.5 sp off
+    assert report["wrench_estimate"]["rms_error_N"] < 0.2
+    # a log without the cable's direction takes the pull against the motion
+    plain = tension_report(program, [r[:3] for r in rows], [half])  # type: ignore[list-item]
+    assert plain["tension"]["within_20pct"] < 0.01
+    assert plain["tension"]["rms_error_N"] == pytest.approx(0.5 * sp, abs=0.2)
+
+
+def test_the_sim_backend_reports_the_cables_direction_at_the_gripper(bench):
+    job, cell, program = bench
+    arm = "panda"
+    sim = SimBackend(job, cell, seed=0)
+    with sim:
+        q = {arm: program.q[arm][0]}
+        sim.place(q)
+        fb = hold(sim, q, {arm: 0.07}, 5)
+        u = fb.truth["cable_dir"][arm]
+        assert np.linalg.norm(u) == pytest.approx(1.0)
+        # at the start point the cable runs back along the first leg to its terminal
+        first = job.points[1].xyz - job.points[0].xyz
+        first /= np.linalg.norm(first)
+        assert float(u[:2] @ -first[:2]) > 0.9
+        assert len(sim.grip_log[-1]) == 4
