@@ -101,8 +101,8 @@ def tension_report(
     Args:
         program: the program run.
         grip_log: per command tick, each gripper's force from the cable (world =
-            base axes) [N] and whether it holds the cable (the sim backend's
-            ``grip_log``).
+            base axes) [N], whether it holds the cable and, optionally, the cable's
+            direction at it towards its anchor (the sim backend's ``grip_log``).
         controllers: the tension controllers that ran (their traces give the
             filtered estimate); none: the tension was not controlled.
 

@@ -40,7 +40,7 @@ def test_bench_operations():
     assert [op.kind for op in plan.operations] == ["start", "fix", "cornerfix", "fix", "fix", "end"]
     xyz = plan.job.xyz
     # the paper's 46 cm to clamp 1 less the 4 cm the track's box has no room for: the
-    # full Fix needs 54 mm from clamp 1 to the corner peg (README "The examples")
+    # full Fix needs 54 mm from clamp 1 to the corner peg (examples/01-bench.yaml)
     assert np.linalg.norm(xyz[1] - xyz[0]) == pytest.approx(0.42)
     # with the room, clamp 1's Fix goes all the way in, not stopping over the clamp
     assert plan.trajectories[1].p[-1][2] == pytest.approx(xyz[1][2] - plan.params.insert_depth_m)
