@@ -505,7 +505,6 @@ def _fixture_xml(f: SceneFixture, T_base_work: np.ndarray, d: float, fingers: bo
         half = f.half_length_m
         gap = f.radius_m
         base_h = 0.0
-        throat = gap
         if f.type == "clamp":
             # a snap-in slot: a seat a little wider than the cable, under a throat
             # narrower than it (``radius_m``); pressed through the throat the cable
@@ -527,13 +526,12 @@ def _fixture_xml(f: SceneFixture, T_base_work: np.ndarray, d: float, fingers: bo
                 # through the foot and snaps into the seat, whose square edge then
                 # holds it against a pull up
                 a, b, tilt = 0.001, 0.0025, _RAMP_TILT_RAD
-                cy = throat + a * math.cos(tilt) + b * math.sin(tilt)
+                cy = f.radius_m + a * math.cos(tilt) + b * math.sin(tilt)
                 cz = top - a * math.sin(tilt) + b * math.cos(tilt)
                 out.append(
                     f"<geom {_attrs(type='box', pos=[0, sign * cy, cz], euler=[-sign * tilt, 0, 0], size=[half, a, b], material=mat, **solid)}/>"
                 )
-                continue
-            if f.type == "yclip":
+            elif f.type == "yclip":
                 # a flared mouth above the walls
                 flare = 0.006
                 tilt = sign * math.radians(35.0)
