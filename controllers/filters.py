@@ -9,7 +9,7 @@ Both filters work on a vector of ``dim`` signals at a fixed rate, one sample per
 
     filter:
       kind: moving_average
-      window: 40
+      window: 20
 """
 
 from __future__ import annotations

@@ -101,13 +101,13 @@ motion:
 controllers:
   wrench:                   # eq. 6-7: external wrench at the tool from joint torques
     damping_Nms_rad: [0.003, 0.003, 0.003, 0.003, 0.003, 0.003, 0.003]  # D (the URDF's)
-    qdd_window: 2           # ticks of the centred difference of qd giving qdd (L/2 late)
+    qdd_window: 2           # ticks of the difference of qd giving qdd, with their mean torque (L/2 late)
     singular_threshold: 0.05  # smallest singular value of J below which J^# is damped
     max_damping: 0.05       # the damping at a singularity
     svd_every: 10           # far from singularities: an SVD every 10 ticks, plain solves between
   filter:                   # of the estimated force along the sliding direction; or
     kind: moving_average    #   {kind: kalman, process_var, measurement_var, initial_var} [N^2]
-    window: 40              # samples at the robot's rate (40 ms at 1 kHz)
+    window: 20              # samples at the robot's rate: 20 ms at 1 kHz, the PID's period
   tension:                  # Fig. 10: W = W_target + dW on the filtered sliding force
     kp_m_N: 3.0e-4          # [m/N]
     ki_m_Ns: 2.0e-3         # [m/(N s)]

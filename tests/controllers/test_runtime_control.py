@@ -51,7 +51,7 @@ def test_the_cells_controllers_section_loads():
     assert cfg.tension.rate_hz == 50.0
     assert cfg.tension.kp_m_N == section["tension"]["kp_m_N"]
     assert cfg.tension.anti_windup == "conditional"
-    assert cfg.filter["kind"] == "moving_average" and cfg.filter["window"] == 40
+    assert cfg.filter["kind"] == "moving_average" and cfg.filter["window"] == 20
     assert cfg.wrench.damping_Nms_rad.tolist() == [0.003] * 7
     assert cfg.pad.rows == cfg.pad.cols == 5
     assert cfg.fit.pitch_m == cfg.pad.pitch_m and cfg.fit.kernel_std_m == cfg.pad.kernel_std_m
@@ -75,7 +75,7 @@ def cell_with(tmp_path: Path, old: str, new: str) -> cells.Cell:
     ("old", "new", "field", "message"),
     [
         ("    kp_m_N: 3.0e-4", "    kp: 3.0e-4", "controllers.tension.kp", "unknown parameter"),
-        ("    window: 40", "    window: 0", "controllers.filter.window", "must be an integer"),
+        ("    window: 20", "    window: 0", "controllers.filter.window", "must be an integer"),
         ("    kind: moving_average", "    kind: median", "controllers.filter.kind", "known:"),
         ("  tactile:", "  tactle:", "controllers.tactle", "known: wrench, filter"),
         ("    rate_hz: 100.0", "    rate_hz: -1", "controllers.tactile.rate_hz", "> 0"),

@@ -95,36 +95,44 @@ def test_no_external_force_gives_zero(panda):
     np.testing.assert_allclose(est.step(q, qd, tau, qdd), np.zeros(6), atol=1e-9)
 
 
-def simulate(panda, F_ext, seconds=1.0, rate=1000.0, seed=0):
-    """A 1 kHz stream of (q, qd, tau) under computed-torque PD tracking and a constant F.
+def simulate(panda, F_ext, seconds=1.0, rate=1000.0, seed=0, ripple_Nm=0.0):
+    """A 1 kHz stream of (q, qd, tau) under computed-torque PD tracking.
 
-    Semi-implicit Euler: qd_{k+1} = qd_k + qdd_k dt, q_{k+1} = q_k + qd_{k+1} dt.
+    ``F_ext`` is a constant wrench (6,) or one per period (steps, 6); ``ripple_Nm``
+    adds a torque uniform in +-that to each period's (a drive that jerks). Semi-implicit
+    Euler: qd_{k+1} = qd_k + qdd_k dt, q_{k+1} = q_k + qd_{k+1} dt; the sample of
+    tick k + 1 is the state then and the torque over the period before it, as the
+    simulator's (the first sample is the start at rest, with its holding torque).
     """
     model, data = panda.model, panda.new_data()
     dt = 1.0 / rate
     steps = round(seconds * rate)
+    forces = np.broadcast_to(np.asarray(F_ext, dtype=float), (steps, 6))
     q, qd = panda.q_home.copy(), np.zeros(panda.n)
     kp, kd = 100.0, 20.0  # [1/s^2], [1/s]
-    out = []
+    rng = np.random.default_rng(seed)
+    out = [(q.copy(), qd.copy(), pin.rnea(model, data, q, qd, np.zeros(panda.n)))]
     for k in range(steps):
         t = k * dt
         q_ref = panda.q_home + 0.2 * np.sin(2.0 * np.pi * 0.5 * t) * np.array(
             [1, 0.5, 1, 0.5, 1, 1, 1]
         )
         tau = pin.rnea(model, data, q, qd, kp * (q_ref - q) - kd * qd)  # M a + C qd + g
-        out.append((q.copy(), qd.copy(), tau.copy()))
-        qdd = forward(model, data, panda.tool_frame, q, qd, tau, F_ext)
+        tau = tau + rng.uniform(-ripple_Nm, ripple_Nm, panda.n)
+        qdd = forward(model, data, panda.tool_frame, q, qd, tau, forces[k])
         qd = qd + qdd * dt
         q = q + qd * dt
+        out.append((q.copy(), qd.copy(), tau.copy()))
     return out
 
 
 @pytest.mark.parametrize("window", [2, 10])
 def test_finite_difference_qdd_recovers_the_force(panda, window):
-    """qdd from the centred difference of qd over `window` ticks (the estimate is then
+    """qdd from the difference of qd over `window` ticks (the estimate is then
     window/2 ticks late, compared with the force then): after 0.2 s, the force is
-    within 0.05 N and the moment within 0.01 N m (semi-implicit Euler's qd is the
-    integral of the previous tick's qdd, so the difference is off by half a tick)."""
+    within 0.02 N and the moment within 0.005 N m. (It is not exact: g, C and D are
+    taken at the window's middle tick, while semi-implicit Euler takes each period's
+    forces at the state its period starts in, half a tick earlier on average.)"""
     F = np.array([3.0, -2.0, 1.0, 0.0, 0.0, 0.0])
     stream = simulate(panda, F)
     est = estimator(panda, qdd_window=window)
@@ -134,18 +142,51 @@ def test_finite_difference_qdd_recovers_the_force(panda, window):
         if k >= 200:
             errors.append(got - F)
     err = np.abs(np.array(errors))
-    assert err[:, :3].max() < 0.05, f"force error {err[:, :3].max():.4f} N"
-    assert err[:, 3:].max() < 0.01, f"moment error {err[:, 3:].max():.4f} N m"
+    assert err[:, :3].max() < 0.02, f"force error {err[:, :3].max():.4f} N"
+    assert err[:, 3:].max() < 0.005, f"moment error {err[:, 3:].max():.4f} N m"
+
+
+@pytest.mark.parametrize("window", [2, 10])
+def test_a_force_that_jumps_every_tick_is_estimated_as_its_window_mean(panda, window):
+    """Stick-slip: the force jumps at every tick (uniform in +-5 N about 3 N), and so
+    do the torque (+-2 N m) and the arm's acceleration. The estimate of a window is
+    the mean force over its periods to 0.05 N rms, 0.2 N at worst (M(q) changes
+    within the window, and the state is half a tick off, as above); the torque of
+    the window's middle tick alone, paired with the mean acceleration, is off by
+    newtons (2.8-3.8 N rms)."""
+    rng = np.random.default_rng(4)
+    steps = 600
+    F = np.zeros((steps, 6))
+    F[:, :3] = 3.0 + rng.uniform(-5.0, 5.0, (steps, 3))
+    stream = simulate(panda, F, seconds=steps / 1000.0, ripple_Nm=2.0)
+    est, instant = estimator(panda, qdd_window=window), estimator(panda)
+    errors, one_instant = [], []
+    for k, (q, qd, tau) in enumerate(stream):
+        est.step(q, qd, tau)
+        if k >= 100:
+            # sample k closes period k - 1; the window is periods k - L .. k - 1
+            mean = F[k - window : k, :3].mean(axis=0)
+            errors.append(est.wrench[:3] - mean)
+            acc = est.acc
+            tau_mid = stream[k - window // 2][2]
+            one_instant.append(instant.step(acc.q, acc.qd, tau_mid, acc.qdd)[:3] - mean)
+    rms = float(np.sqrt(np.mean(np.square(errors))))
+    assert rms < 0.05, f"force error {rms:.4f} N rms"
+    assert np.abs(errors).max() < 0.2, f"force error {np.abs(errors).max():.4f} N"
+    off = float(np.sqrt(np.mean(np.square(one_instant))))
+    assert off > 1.0, f"one instant's torque: {off:.3f} N rms"
 
 
 def test_acceleration_estimator_centred_difference():
-    """qd = t^2 (qdd = 2 t) sampled at 1 kHz: exact at the window's middle tick."""
+    """qd = t^2 (qdd = 2 t) sampled at 1 kHz: exact at the window's middle tick, with
+    the mean of the window's last L torques."""
     acc = AccelerationEstimator(1, 1000.0, 4)
     ready = [
         acc.step(np.array([k]), np.array([(k / 1000.0) ** 2]), np.array([-k])) for k in range(6)
     ]
     assert ready == [False, False, False, False, True, True]
-    assert acc.q[0] == 3 and acc.tau[0] == -3  # the state of tick 5 - 4 / 2
+    assert acc.q[0] == 3  # the state of tick 5 - 4 / 2
+    assert acc.tau[0] == pytest.approx(-3.5)  # the mean of ticks 2 .. 5
     np.testing.assert_allclose(acc.qdd, [2.0 * 3 / 1000.0], rtol=1e-9)
     acc.reset()
     assert not acc.step(np.zeros(1), np.zeros(1), np.zeros(1))
