@@ -4,7 +4,8 @@ One tick of the stack on the bench example's compiled program (``examples/01-ben
 cell ``panda-switchgear``, the cell's ``controllers:`` parameters):
 
 1. the wrench estimate of eq. 7 from q, qd and tau (pinocchio RNEA, the tool
-   Jacobian, the damped SVD pseudo-inverse), qdd from the centred difference of qd;
+   Jacobian, the damped SVD pseudo-inverse), qdd from the difference of qd over
+   the window, with the window's mean torque;
 2. its force along the sliding direction, through the cell's filter;
 3. every 20th tick (50 Hz) the grip-tension PID;
 4. at the tactile rate (100 Hz), half a period after the PID and the estimate's

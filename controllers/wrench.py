@@ -316,9 +316,9 @@ class WrenchEstimator:
             tau: measured joint torques [N m], shape (n,) (what the motors apply;
                 the external wrench is not in them).
             qdd: joint accelerations [rad/s^2], shape (n,), for an estimate at this
-                tick; ``None``: the centred difference of qd over ``qdd_window``
-                ticks, for an estimate L/2 ticks late (until the window is full:
-                at this tick with qdd = 0).
+                tick; ``None``: the mean acceleration over the last ``qdd_window``
+                ticks with their mean torque, for an estimate L/2 ticks late (until
+                the window is full: at this tick with qdd = 0).
 
         Returns:
             F = [force [N], moment [N m]], shape (6,), acting on the robot at the

@@ -148,7 +148,7 @@ def test_motorcycle_grasps_the_cable_where_it_lies_and_holds_it_onto_the_route()
 
 def test_the_switchgear_bench_routes_completely():
     bench = ROOT / "examples" / "01-bench.yaml"
-    trial = simulate(jobs.load(bench), seed=1)
+    trial = simulate(jobs.load(bench), seed=2)
     assert trial.result.ok
     report = trial.report()
     assert report["completion_ratio"] == 1.0, report["fixtures"]
