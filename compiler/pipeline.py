@@ -308,6 +308,51 @@ def build_motion(
     )
 
 
+@dataclass(frozen=True)
+class GripperWidths:
+    """How wide a program opens and closes a cell's gripper on a job's cable [m].
+
+    Attributes:
+        open_m: the opening a release opens to and a grasp starts from: the cell's
+            ``gripper.open_m``, or its whole ``stroke_m`` when it gives none.
+        closed_m: closed on the cable: its diameter less the cell's squeeze.
+        speed_m_s: how fast the fingers move (``gripper.speed_m_s``).
+    """
+
+    open_m: float
+    closed_m: float
+    speed_m_s: float
+
+    def ticks(self, rate_hz: float) -> int:
+        """Periods a grasp or a release takes from one width to the other."""
+        return int(np.ceil((self.open_m - self.closed_m) / self.speed_m_s * rate_hz))
+
+
+def gripper_widths(
+    cell: cells.Cell, diameter_m: float, squeeze_m: float, *, file: str | None, job: str
+) -> GripperWidths:
+    """The gripper's open and closed widths on a cable of ``diameter_m``.
+
+    Raises:
+        PlanError: an ``open_m`` above the stroke, or not wider than the cable (the
+            gripper could neither take the cable in nor let it go).
+    """
+    gripper = cell.section("gripper")
+    stroke = float(gripper.get("stroke_m", 0.07))
+    speed = float(gripper.get("speed_m_s", 0.05))
+    opened = float(gripper.get("open_m", stroke))
+    if not (diameter_m < opened <= stroke):
+        raise PlanError(
+            f"cell {cell.name}: gripper.open_m: {opened:g} m must be wider than the cable "
+            f"({diameter_m * 1000:g} mm) and at most the stroke ({stroke:g} m)",
+            file=file,
+            job=job,
+            field="gripper.open_m",
+        )
+    closed = min(opened, max(0.0, diameter_m - squeeze_m))
+    return GripperWidths(open_m=opened, closed_m=closed, speed_m_s=speed)
+
+
 def _ramp(m: int, rate_hz: float, start: float, end: float, speed: float) -> np.ndarray:
     """A gripper command moving from ``start`` to ``end`` [m] at ``speed`` [m/s], then holding."""
     n = max(1, int(np.ceil(abs(end - start) / speed * rate_hz)))
@@ -389,12 +434,12 @@ def compile_job(
         )
     except ValueError as exc:
         raise PlanError(f"time parameterization: {exc}", file=job.source, job=job.id) from exc
-    gripper = cell.section("gripper")
-    stroke = float(gripper.get("stroke_m", 0.07))
-    speed = float(gripper.get("speed_m_s", 0.05))
-    closed = min(stroke, max(0.0, job.cable.diameter_m - params.squeeze_m))
-    grasp = _ramp(int(np.ceil((stroke - closed) / speed * rate)) + 1, rate, stroke, closed, speed)
-    release = _ramp(len(grasp), rate, closed, stroke, speed)
+    widths = gripper_widths(
+        cell, job.cable.diameter_m, params.squeeze_m, file=job.source, job=job.id
+    )
+    opened, closed, speed = widths.open_m, widths.closed_m, widths.speed_m_s
+    grasp = _ramp(widths.ticks(rate) + 1, rate, opened, closed, speed)
+    release = _ramp(len(grasp), rate, closed, opened, speed)
     n_g, n_m, n_r = len(grasp), len(stream.t), len(release)
     m = n_g + n_m + n_r
     q = np.vstack([np.tile(stream.q[0], (n_g, 1)), stream.q, np.tile(stream.q[-1], (n_r, 1))])

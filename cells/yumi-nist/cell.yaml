@@ -45,6 +45,9 @@ arms:
 gripper:
   stroke_m: 0.050           # two fingers, 0..25 mm each
   speed_m_s: 0.020
+  # open_m: a release opening less than the stroke (grips take less time). Not set:
+  #   on the board examples' simulated trials (seeds 0-2) 30 mm routed 0.40 of the
+  #   fixtures with 129 drops and 24 mm 0.37 with 142, against 0.41 and 116 at full stroke
   force_N: 20.0
   tcp_offset_m: 0.136
   tcp_yaw_rad: 0.0

@@ -901,6 +901,7 @@ def _compile_plan(
         CORNER_SHARE,
         arm_limits,
         corner_tolerance,
+        gripper_widths,
         motion_params,
         plan_at,
     )
@@ -910,12 +911,12 @@ def _compile_plan(
     arms = load_arms(cell)
     step_m = float(cell.section("trajectories").get("max_step_m", 0.005))
     step_rad = float(cell.section("trajectories").get("max_step_rad", 0.05))
-    gripper = cell.section("gripper")
-    stroke = float(gripper.get("stroke_m", 0.05))
-    speed = float(gripper.get("speed_m_s", 0.02))
-    closed = max(0.0, min(stroke, job.cable.diameter_m - params.squeeze_m))
+    widths = gripper_widths(
+        cell, job.cable.diameter_m, params.squeeze_m, file=job.source, job=job.id
+    )
+    opened, closed = widths.open_m, widths.closed_m
     q_cur = {a: np.asarray(arms[a].q_home, dtype=float).copy() for a in ARMS}
-    fingers = dict.fromkeys(ARMS, stroke)
+    fingers = dict.fromkeys(ARMS, opened)
     flips = dict.fromkeys(ARMS, False)
     chunks_q: dict[str, list[np.ndarray]] = {a: [] for a in ARMS}
     chunks_g: dict[str, list[np.ndarray]] = {a: [] for a in ARMS}
@@ -936,7 +937,7 @@ def _compile_plan(
             for a in moving:
                 p, q_pt = samples[a]
                 where = [f"step {n_step} ({step.kind}, fixture {step.fixture}), arm {a}"] * n
-                if step.kind in _TRANSITS and fingers[a] >= stroke:
+                if step.kind in _TRANSITS and fingers[a] >= opened:
                     # an open gripper may take the cable either way round: pick the
                     # yaw that leaves the arm nearer the middle of its joint ranges
                     # and that carries the arm through its steps until it lets go again
@@ -1025,8 +1026,8 @@ def _compile_plan(
                 [(arms[a], qs) for a, qs in zip(moving, q_paths, strict=True)],
                 params.tool_tolerance_m,
             )
-            caps = [(arms[a], params.top_speed(fingers[a] < stroke)) for a in moving]
-            holding = any(fingers[a] < stroke for a in moving)
+            caps = [(arms[a], params.top_speed(fingers[a] < opened)) for a in moving]
+            holding = any(fingers[a] < opened for a in moving)
             # timed later, with every step of the plan in a few batches: the stream
             # rests at its path's end, so the next step starts from there
             events.append(
@@ -1050,12 +1051,12 @@ def _compile_plan(
                 col += arms[a].n
                 p_cur[a] = planned[a][-1]
         if step.grip:
-            m = max(2, int(np.ceil((stroke - closed) / speed * rate)) + 1)
+            m = max(2, widths.ticks(rate) + 1)
             grip = _Grip(step=step, ticks=m, q={}, p={}, g={})
             for a in ARMS:
                 grip.q[a] = np.tile(q_cur[a], (m, 1))
                 grip.p[a] = np.tile(p_cur[a], (m, 1))
-                target = {"close": closed, "open": stroke}.get(step.grip.get(a, ""), fingers[a])
+                target = {"close": closed, "open": opened}.get(step.grip.get(a, ""), fingers[a])
                 grip.g[a] = fingers[a] + (target - fingers[a]) * np.minimum(
                     1.0, np.arange(1, m + 1) / (m - 1)
                 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import cells
 from compiler import jobs
 from compiler.board import compile as board_compile
 from compiler.board.compile import build_board_plan, compile_board_job
+from compiler.errors import PlanError
 from compiler.kinematics import load_arms
 
 BOARDS = sorted((Path(__file__).parents[2] / "examples" / "boards").glob("*.yaml"))
@@ -425,3 +427,47 @@ def test_the_leader_climbs_away_from_the_last_fixture_under_the_glide_slope():
     far = np.array([0.5, 0.5, 0.0])
     kept, _ = craft._climb(a, b, 0.0, 0.0, far)
     assert len(kept) == 1 and np.allclose(kept[0], b)
+
+
+def _cell_with(tmp_path, open_m: str | None) -> cells.Cell:
+    """yumi-nist with ``gripper.open_m`` set (a YAML value), in a folder of its own."""
+    root = tmp_path / "cells"
+    shutil.copytree(cells.CELLS_DIR / "yumi-nist", root / "yumi-nist")
+    path = root / "yumi-nist" / "cell.yaml"
+    old = "  speed_m_s: 0.020\n"
+    text = path.read_text()
+    assert old in text and "\n  open_m:" not in text
+    if open_m is not None:
+        path.write_text(text.replace(old, f"{old}  open_m: {open_m}\n"))
+    return cells.load("yumi-nist", root=root)
+
+
+def test_the_gripper_opens_to_open_m_and_each_grip_takes_that_stroke(tmp_path):
+    cell = _cell_with(tmp_path, "0.030")
+    job = jobs.load(BOARDS[0])
+    program = compile_board_job(job, cell)
+    speed = float(cell.section("gripper")["speed_m_s"])
+    closed = job.cable.diameter_m - float(cell.section("motion")["squeeze_m"])
+    ticks = int(np.ceil((0.030 - closed) / speed * program.rate_hz)) + 1
+    seg = program.segments
+    grips = np.isin(seg.kind, ["grasp", "release"])
+    assert grips.sum() == 3
+    np.testing.assert_allclose(seg.t1[grips] - seg.t0[grips], (ticks - 1) / program.rate_hz)
+    for arm in program.arms:
+        g = program.gripper[arm]
+        assert g.max() == pytest.approx(0.030) and g[0] == pytest.approx(0.030)
+        assert g.min() == pytest.approx(closed)
+    # the same plan at the whole stroke, only its grips longer
+    whole = compile_board_job(job, CELL)
+    assert max(whole.gripper[a].max() for a in whole.arms) == pytest.approx(0.05)
+    saved = 3 * (0.05 - 0.030) / speed
+    assert whole.duration_s - program.duration_s == pytest.approx(saved, abs=0.02)
+
+
+@pytest.mark.parametrize("value", ["0.004", "0.060"])
+def test_an_open_m_the_cable_cannot_pass_or_beyond_the_stroke_is_refused(tmp_path, value):
+    cell = _cell_with(tmp_path, value)
+    message = r"gripper\.open_m: .* must be wider than the cable"
+    with pytest.raises(PlanError, match=message) as info:
+        compile_board_job(jobs.load(BOARDS[0]), cell)
+    assert info.value.field == "gripper.open_m"

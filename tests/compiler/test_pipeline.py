@@ -1,7 +1,8 @@
-"""The compile pipeline's limits beyond the joints': the tools' top speeds."""
+"""The compile pipeline's limits beyond the joints': the tools' top speeds; the gripper's widths."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -111,3 +112,22 @@ def test_the_redundant_arm_follows_the_path_without_swinging_round():
     assert steps.max() < 0.06
     limits, fk = cell_checks(cell)
     assert verify(compile_job(job, cell), limits, fk).ok
+
+
+def test_a_path_job_opens_the_gripper_to_the_cells_open_m(tmp_path):
+    root = tmp_path / "cells"
+    shutil.copytree(cells.CELLS_DIR / "panda-switchgear", root / "panda-switchgear")
+    path = root / "panda-switchgear" / "cell.yaml"
+    text = path.read_text()
+    old = "  speed_m_s: 0.082\n"
+    assert old in text
+    path.write_text(text.replace(old, old + "  open_m: 0.020\n"))
+    job = jobs.load(ROOT / "examples" / "01-bench.yaml")
+    narrow = compile_job(job, cells.load("panda-switchgear", root=root))
+    whole = compile_job(job, cells.load(job.cell))
+    for program, opened in ((narrow, 0.020), (whole, 0.070)):
+        g = program.gripper["panda"]
+        assert g.max() == pytest.approx(opened) and g[-1] == pytest.approx(opened)
+    # the grasp and the release each take (0.070 - 0.020) / speed less
+    saved = 2 * 0.050 / 0.082
+    assert whole.duration_s - narrow.duration_s == pytest.approx(saved, abs=0.003)
