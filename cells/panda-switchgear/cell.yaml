@@ -101,7 +101,7 @@ motion:
 controllers:
   wrench:                   # eq. 6-7: external wrench at the tool from joint torques
     damping_Nms_rad: [0.003, 0.003, 0.003, 0.003, 0.003, 0.003, 0.003]  # D (the URDF's)
-    qdd_window: 2           # ticks of the difference of qd giving qdd, with their mean torque (L/2 late)
+    qdd_window: 2           # ticks of the difference of qd giving qdd, tau their mean (L/2 late)
     singular_threshold: 0.05  # smallest singular value of J below which J^# is damped
     max_damping: 0.05       # the damping at a singularity
     svd_every: 10           # far from singularities: an SVD every 10 ticks, plain solves between
