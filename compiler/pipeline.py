@@ -343,7 +343,7 @@ def gripper_widths(
     opened = float(gripper.get("open_m", stroke))
     if not (diameter_m < opened <= stroke):
         raise PlanError(
-            f"cell {cell.name}: gripper.open_m: {opened:g} m must be wider than the cable "
+            f"{opened:g} m in cell {cell.name} must be wider than the cable "
             f"({diameter_m * 1000:g} mm) and at most the stroke ({stroke:g} m)",
             file=file,
             job=job,
