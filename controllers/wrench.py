@@ -21,7 +21,7 @@ the torque of one instant instead is off by whatever the acceleration did within
 the window: where a cable sticks and slips between the pads the arm's acceleration
 jumps from tick to tick, and the one-instant pairing made the estimate several
 newtons off at every tick (the simulator's runs: 3-5 N rms per tick, against
-0.1 N with the window's means).
+0.11-0.16 N with the window's means).
 
 J^# is the damped least-squares inverse from J's SVD,
 F = U diag(s / (s^2 + lambda^2)) V^T r, with lambda = 0 away from singularities and
