@@ -104,12 +104,14 @@ def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
     from compiler.kinematics.timing import toppra_duration
 
     # each timed step's joint path (both arms side by side in a bimanual step) against
-    # TOPP-RA on the same path at the full limits; the grippers' holds are left out
+    # TOPP-RA on the same path with the same stops (its sharp corners) at the full
+    # limits; the grippers' holds are left out
     motions: list = []
     compile_board_job(jobs.load(path), cells.load(program.cell), motions=motions)
     motion_s = sum(m[2] for m in motions)
     reference = sum(
-        toppra_duration(q, lim, tolerance=tol, speed_cap=cap) for q, lim, _, tol, cap in motions
+        toppra_duration(q, lim, stops=stops, tolerance=tol, speed_cap=cap)
+        for q, lim, _, tol, cap, stops in motions
     )
     return {
         "job": program.job,

@@ -43,7 +43,7 @@ from compiler.trajectories import Keys, interpolate, yaw_quat
 if TYPE_CHECKING:
     from compiler.pipeline import MotionParams
 
-__all__ = ["build_board_plan", "compile_board_job"]
+__all__ = ["BoardMotion", "build_board_plan", "compile_board_job", "corner_stops"]
 
 _TRANSITS = ("approach", "retreat", "hold", "swap")
 """Steps that move an arm above the board without pulling the cable along a path."""
@@ -746,7 +746,7 @@ def compile_board_job(
     cell: cells.Cell | None = None,
     *,
     cable_xy: np.ndarray | None = None,
-    motions: list[tuple[np.ndarray, JointLimits, float, float, np.ndarray | None]] | None = None,
+    motions: list[BoardMotion] | None = None,
 ) -> Program:
     """Compile a board job into a two-arm program (the caller verifies it).
 
@@ -763,8 +763,9 @@ def compile_board_job(
     When ``motions`` is given, each timed step's joint path (the moving arms side by
     side), their stacked limits (scaled by cable_margin / margin where a gripper holds
     the cable: the pace the step was planned at), its timed duration [s], its corner
-    tolerance [rad] and its path speed cap (``None``: none) are appended to it (the
-    benchmark compares them with TOPP-RA).
+    tolerance [rad], its path speed cap (``None``: none) and its stops (sample
+    indices, :func:`corner_stops`) are appended to it (the benchmark compares them
+    with TOPP-RA).
     """
     cell = cells.load(job.cell) if cell is None else cell
     failure: UnreachableError | None = None  # the planner's own leader's, when both fail
@@ -804,6 +805,39 @@ def compile_board_job(
     raise failure
 
 
+_STOP_TURN_RAD = float(np.radians(20.0))
+"""A board step's joint path stops where it turns by more than this [rad].
+
+A board step's keys are joined by straight tool moves, so its joint path turns
+sharply at the keys and little between them. Blended within the tool tolerance, a
+sharp corner is so tight that the jerk limit (the term of the path's third
+derivative) slows the arm to a crawl there, for longer than a stop takes. With the
+keys that turn by more than 20 degrees as stops, the example boards' timed motion is
+2-4 % shorter (board 11: 8.11 s to 7.88 s; with 45 degrees 7.83 s, with 8 degrees
+7.86 s, with 3 degrees 8.19 s, as the stops then reach the gentle bends of the
+climbs)."""
+
+BoardMotion = tuple[np.ndarray, JointLimits, float, float, np.ndarray | None, list[int]]
+"""A timed step: joint path, limits, duration [s], corner tolerance [rad], path speed
+cap and stops (see :func:`compile_board_job`'s ``motions``)."""
+
+
+def corner_stops(q_path: np.ndarray, min_turn_rad: float = _STOP_TURN_RAD) -> list[int]:
+    """The samples where a joint path (N, n) turns by more than ``min_turn_rad``.
+
+    The turn at a sample is the angle between the steps into and out of it, in joint
+    space (radians as they are); a sample next to a repeated one has none.
+    """
+    if len(q_path) < 3:
+        return []
+    d = np.diff(q_path, axis=0)
+    n = np.linalg.norm(d, axis=1)
+    moving = (n[:-1] > 1e-12) & (n[1:] > 1e-12)
+    cos = np.einsum("ij,ij->i", d[:-1], d[1:]) / np.maximum(n[:-1] * n[1:], 1e-300)
+    turn = np.arccos(np.clip(cos, -1.0, 1.0))
+    return [int(i) + 1 for i in np.flatnonzero(moving & (turn > min_turn_rad))]
+
+
 @dataclass
 class _Motion:
     """A timed step of a board program, before its timing: what :func:`_timed` needs."""
@@ -812,6 +846,7 @@ class _Motion:
     step: Step
     moving: tuple[str, ...]
     q_path: np.ndarray  # the moving arms' joints side by side (N, sum n) [rad]
+    stops: list[int]  # samples where the path stops: its sharp corners
     limits: JointLimits
     tolerance: float
     caps: list[tuple[ArmModel, float]]  # per moving arm: its model and top tool speed
@@ -859,6 +894,7 @@ def _timed(
             group[0].limits,
             params,
             [m.caps for m in group],
+            stops=[m.stops for m in group],
             tolerances=[m.tolerance for m in group],
             holding=holding,
         )
@@ -889,10 +925,10 @@ def _compile_plan(
     job: BoardJob,
     cell: cells.Cell,
     plan: BoardPlan,
-    motions: list[tuple[np.ndarray, JointLimits, float, float, np.ndarray | None]] | None = None,
+    motions: list[BoardMotion] | None = None,
 ) -> Program:
     """The program of a board plan."""
-    found: list[tuple[np.ndarray, JointLimits, float, float, np.ndarray | None]] = []
+    found: list[BoardMotion] = []
     _STREAMS.clear()  # streams, samples and IK branches of this compile only
     _SAMPLES.clear()
     _BRANCHES.clear()
@@ -1036,6 +1072,7 @@ def _compile_plan(
                     step=step,
                     moving=tuple(moving),
                     q_path=q_path,
+                    stops=corner_stops(q_path),
                     limits=lim,
                     tolerance=tolerance,
                     caps=caps,
@@ -1079,7 +1116,14 @@ def _compile_plan(
         # (a step planned to cable_margin of the limits is measured against these)
         pace = params.planned_margin(event.holding) / params.margin
         found.append(
-            (event.q_path, event.limits.scaled(pace), stream.duration_s, event.tolerance, speed_cap)
+            (
+                event.q_path,
+                event.limits.scaled(pace),
+                stream.duration_s,
+                event.tolerance,
+                speed_cap,
+                event.stops,
+            )
         )
         m = len(stream.t)
         col = 0

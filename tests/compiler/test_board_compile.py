@@ -211,6 +211,7 @@ def _motion(n_step: int, kind: str, q_path: np.ndarray) -> board_compile._Motion
         step=board_compile.Step(kind, -1),
         moving=("right",),
         q_path=q_path,
+        stops=board_compile.corner_stops(q_path),
         limits=arm.limits,
         tolerance=1e-4,
         caps=[(arm, 0.2)],
@@ -246,6 +247,52 @@ def test_steps_timed_in_a_batch_each_get_their_stream_and_a_failure_names_its_st
     bad.holding = False
     with pytest.raises(PlanError, match=r"^step 7 \(lay\): time parameterization: q_path"):
         board_compile._timed([good[0], later, bad, good[1]], params)
+
+
+def test_a_step_stops_at_its_sharp_corners_only():
+    corner_stops = board_compile.corner_stops
+    # an L: 5 samples along joint 0, then 5 along joint 1; the corner is sample 4
+    L = np.zeros((9, 7))
+    L[:5, 0] = np.linspace(0.0, 0.1, 5)
+    L[4:, 0] = 0.1
+    L[4:, 1] = np.linspace(0.0, 0.1, 5)
+    assert corner_stops(L) == [4]
+    # a bend of 10 degrees per sample (an arc) is blended; of 25 degrees it stops
+    for per_sample_deg, expected in ((10.0, []), (25.0, [1, 2, 3, 4])):
+        a = np.radians(per_sample_deg) * np.arange(5)
+        arc = np.zeros((6, 7))
+        arc[1:, 0] = np.cumsum(np.cos(a))
+        arc[1:, 1] = np.cumsum(np.sin(a))
+        assert corner_stops(arc) == expected
+    # a repeated sample has no direction: no stop next to it; short paths have none
+    rest = np.vstack([L[:3], L[2:3], L[3:]])
+    assert corner_stops(rest) == [5]
+    assert corner_stops(L[:2]) == []
+
+
+def test_a_boards_timed_steps_rest_at_their_stops_and_the_benchmark_gets_them():
+    job = jobs.load(BOARDS[0])
+    motions: list[board_compile.BoardMotion] = []
+    program = compile_board_job(job, CELL, motions=motions)
+    stops = [m[5] for m in motions]
+    assert any(stops), "the primitives' sharp corners are stops"
+    for q_path, *_, st in motions:
+        assert st == board_compile.corner_stops(q_path)
+    # the stream rests at each stop of a one-arm step: a tick sits on the stop's joints
+    # and the next moves them by less than a hundredth of a degree
+    rested = 0
+    for q_path, *_, st in motions:
+        if q_path.shape[1] != 7:
+            continue  # both arms side by side
+        for k in st:
+            for arm in program.arms:
+                q = program.q[arm]
+                near = np.flatnonzero(np.abs(q - q_path[k]).max(axis=1) < 1e-6)
+                if len(near):
+                    i = int(near[0])
+                    assert np.abs(q[i + 1] - q[i]).max() < 2e-4
+                    rested += 1
+    assert rested >= 5
 
 
 def _work_samples(arm_name: str, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
