@@ -36,7 +36,7 @@ from compiler.kinematics import (
 )
 from compiler.kinematics.frames import T_base_work
 from compiler.kinematics.ik import UnreachableError
-from compiler.kinematics.timing import PathTimingError, TimedStream
+from compiler.kinematics.timing import TimedStream
 from compiler.program import Program, Segments, current_versions
 from compiler.trajectories import Keys, interpolate, yaw_quat
 
@@ -876,9 +876,12 @@ def _timed(
     (:func:`~compiler.pipeline.timed_within_speed_batch`), without the per-call work
     repeated for every short step.
 
+    A step whose corner stops the timing cannot keep within the limits is timed
+    without them (blended through its corners; its ``stops`` emptied).
+
     Raises:
         PlanError: a step cannot be timed: the earliest such step, named (a batch
-            that fails as a whole is timed again step by step to find it).
+            that fails is timed again step by step to find it).
     """
     from compiler.pipeline import timed_within_speed_batch
 
@@ -899,17 +902,25 @@ def _timed(
             holding=holding,
         )
 
+    def alone(motion: _Motion, holding: bool) -> tuple[TimedStream, np.ndarray | None]:
+        try:
+            return batch([motion], holding)[0]
+        except ValueError:
+            if not motion.stops:
+                raise
+        # the timing could not keep to the limits through one of the stops' short
+        # segments: the step without them, blended through its corners as before
+        motion.stops = []
+        return batch([motion], holding)[0]
+
     for (_, holding), group in groups.items():
         try:
             timed = batch(group, holding)
-        except PathTimingError as exc:
-            failures.append((group[exc.index].n_step, group[exc.index].step.kind, exc))
-            continue
         except ValueError:
-            # the batch failed as a whole: time its steps one at a time to name the one
+            # time the batch's steps one at a time, to name the step that fails
             for motion in group:
                 try:
-                    out[id(motion)] = batch([motion], holding)[0]
+                    out[id(motion)] = alone(motion, holding)
                 except ValueError as exc:
                     failures.append((motion.n_step, motion.step.kind, exc))
             continue

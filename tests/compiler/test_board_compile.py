@@ -295,6 +295,36 @@ def test_a_boards_timed_steps_rest_at_their_stops_and_the_benchmark_gets_them():
     assert rested >= 5
 
 
+def test_a_step_whose_corner_stops_cannot_be_timed_is_timed_blended(monkeypatch):
+    import compiler.pipeline as pipeline
+    from compiler.pipeline import motion_params
+
+    params = motion_params(CELL)
+    L = np.zeros((13, 7))
+    L[:7, 0] = np.linspace(0.0, 0.12, 7)
+    L[6:, 0] = 0.12
+    L[6:, 1] = np.linspace(0.0, 0.12, 7)
+    L += np.asarray(ARMS["right"].q_home, dtype=float)
+    motions = [_motion(0, "unimanual", L), _motion(1, "unimanual", L + 0.01)]
+    assert [m.stops for m in motions] == [[6], [6]]
+    real = pipeline.timed_within_speed_batch
+    calls = []
+
+    def no_stops(q_paths, *args, stops=None, **kwargs):
+        calls.append([list(s) for s in stops])
+        if any(stops):
+            raise ValueError("time parameterization: finite differences exceed the limits")
+        return real(q_paths, *args, stops=stops, **kwargs)
+
+    monkeypatch.setattr(pipeline, "timed_within_speed_batch", no_stops)
+    streams = board_compile._timed(motions, params)
+    # the batch, then each step alone with its stops, then without them
+    assert calls == [[[6], [6]], [[6]], [[]], [[6]], [[]]]
+    for m in motions:
+        assert m.stops == []
+        np.testing.assert_array_equal(streams[id(m)][0].q[-1], m.q_path[-1])
+
+
 def _work_samples(arm_name: str, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The work-frame positions and point-frame quaternions of an arm's joint samples."""
     from scipy.spatial.transform import Rotation
