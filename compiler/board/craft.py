@@ -261,6 +261,105 @@ def _g1(g1: np.ndarray, i: int, z_low: float) -> np.ndarray:
     return np.array([g1[0], g1[1], z_low])
 
 
+def _lay_clear(
+    g3_low: np.ndarray,
+    g4: np.ndarray,
+    g5: np.ndarray,
+    source: np.ndarray,
+    fix: np.ndarray,
+    p: CraftParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """G3 lowered, G4 and G5 moved out from the fixture until the cage clears it.
+
+    Eq. 4 puts G4 (beta alpha - 1) d(P_i, P_i+1) beyond the fixture, 42 mm when the
+    fixtures are 85 mm apart; with the cage's 25 mm half-length and the post's radius,
+    nearer fixtures left the cage's end over the post as it laid the cable round it.
+    G4 and G5 keep their directions from the fixture, at least the cage's half-length,
+    the post's radius and twice the clearance out (the arc's chords between keys come
+    a little nearer); G3 goes on along its line in 5 mm steps (at most 10) until its
+    cage clears the fixture.
+    """
+    centre = np.asarray(fix, dtype=float)[:2]
+    least = _CAGE_HALF_LENGTH_M + p.r + 2.0 * _FIXTURE_CLEAR_M  # (the arc's chords dip in)
+    out = []
+    for q in (g4, g5):
+        v = q[:2] - centre
+        n = float(np.linalg.norm(v))
+        xy = centre + v * (least / n) if 1e-9 < n < least else q[:2]
+        out.append(np.array([xy[0], xy[1], float(q[2])]))
+    one = centre.reshape(1, 2)
+    src = np.asarray(source, dtype=float)[:2]
+    along = g3_low[:2] - src
+    yaw = math.atan2(float(along[1]), float(along[0]))
+    step = 0.005 * along / max(float(np.linalg.norm(along)), 1e-9)
+    xy3 = g3_low[:2].copy()
+    for _ in range(10):
+        if not _cage_hits(xy3, yaw, one, p.r):
+            break
+        xy3 = xy3 + step
+    return np.array([xy3[0], xy3[1], float(g3_low[2])]), out[0], out[1]
+
+
+_ARC_STEP_RAD = math.radians(30.0)
+"""Largest turn about the fixture between two keys of G4 -> G5 [rad]."""
+
+
+def _around(
+    g4: np.ndarray, g5: np.ndarray, fix: np.ndarray, sign: int
+) -> tuple[list[np.ndarray], list[float]]:
+    """Keys between G4 and G5 on the arc about the fixture, and their yaws (radial).
+
+    The turn is taken in the wrap's sense (clockwise for +1), as eq. 5 turns; its
+    radius goes from G4's to G5's.
+    """
+    c = np.asarray(fix, dtype=float)[:2]
+    v4, v5 = g4[:2] - c, g5[:2] - c
+    ang = math.atan2(v4[0] * v5[1] - v4[1] * v5[0], float(v4 @ v5))
+    if sign > 0 and ang > 0.0:
+        ang -= 2.0 * math.pi
+    elif sign < 0 and ang < 0.0:
+        ang += 2.0 * math.pi
+    n = math.ceil(abs(ang) / _ARC_STEP_RAD)
+    r4, r5 = float(np.linalg.norm(v4)), float(np.linalg.norm(v5))
+    a4 = math.atan2(float(v4[1]), float(v4[0]))
+    pts, yaws = [], []
+    for k in range(1, n):
+        t = k / n
+        a = a4 + t * ang
+        rad = r4 + t * (r5 - r4)
+        pts.append(np.array([c[0] + rad * math.cos(a), c[1] + rad * math.sin(a), float(g4[2])]))
+        yaws.append(a)
+    return pts, yaws
+
+
+def _back_from_posts(
+    g1: np.ndarray, source: np.ndarray, posts: np.ndarray, p: CraftParams, i: int
+) -> np.ndarray:
+    """G1 of eq. 1, drawn back towards the last fixture until its cage clears the posts.
+
+    With ``lam`` 0.85, G1 lies 0.15 of the way short of the next fixture when the
+    leader comes from beyond it; on the board (route entries after the first, see
+    :func:`_g1`) the cage then stood over that fixture, under its top (a real cell's
+    gripper would hit it; the simulated one passed through it and dragged the cable
+    with it). Drawn back in steps of 5 % down to a third of the way; the original
+    when no step clears.
+    """
+    if i < 2:
+        return g1
+    src = np.asarray(source, dtype=float)[:2]
+    d = np.asarray(g1, dtype=float)[:2] - src
+    yaw = math.atan2(float(d[1]), float(d[0]))
+    # the last fixture's own post is not checked: the cable leaves it there
+    skip = int(np.argmin(np.linalg.norm(posts - src, axis=1))) if len(posts) else -1
+    if skip >= 0 and float(np.linalg.norm(posts[skip] - src)) > 1e-6:
+        skip = -1
+    for k in np.arange(1.0, 0.33, -0.05):
+        xy = src + k * d
+        if not _cage_hits(xy, yaw, posts, p.r, skip):
+            return np.array([xy[0], xy[1], float(g1[2])])
+    return g1
+
+
 _RISE_SLOPE = 0.2
 """How steeply the leader may climb away from the fixture the cable last went
 round [m of height per m of distance on the board]: about 11 degrees. Rising
@@ -306,6 +405,55 @@ _LAY_CLEAR_M = 0.05
 """Where the follower lays the cable down after F1: its centre at least this far from
 F1's [m], so its 50 mm cage ends 25 mm from it (a peg's 10 mm, the cable and room for
 the open jaws)."""
+
+
+_CAGE_HALF_LENGTH_M = 0.025
+"""Half the length of the gripper's cage along the cable [m] (its 50 mm jaws)."""
+_CAGE_HALF_WIDTH_M = 0.008
+"""Half its width across the cable, side walls included [m]."""
+_CAGE_BELOW_M = 0.006
+"""How far the cage reaches below the tool centre [m]."""
+_FIXTURE_CLEAR_M = 0.003
+"""The least gap the planner leaves between the cage and a peg or C-clip [m]."""
+
+
+def _cage_hits(
+    xy: np.ndarray, yaw: float, posts: np.ndarray, radius: float, skip: int = -1
+) -> bool:
+    """Whether the cage at ``xy``, its axis along ``yaw``, comes near a post.
+
+    Near: within :data:`_FIXTURE_CLEAR_M` of a post (pegs and C-clips: centres (K, 2),
+    ``radius``) in plan; post ``skip`` is not checked.
+    """
+    if len(posts) == 0:
+        return False
+    ex = np.array([math.cos(yaw), math.sin(yaw)])
+    ey = np.array([-ex[1], ex[0]])
+    rel = posts - np.asarray(xy, dtype=float)[:2]
+    u = np.maximum(np.abs(rel @ ex) - _CAGE_HALF_LENGTH_M, 0.0)
+    v = np.maximum(np.abs(rel @ ey) - _CAGE_HALF_WIDTH_M, 0.0)
+    near = np.hypot(u, v) < radius + _FIXTURE_CLEAR_M
+    if 0 <= skip < len(near):
+        near[skip] = False
+    return bool(near.any())
+
+
+def _over_posts(
+    pts: list[np.ndarray], yaws: list[float], posts: np.ndarray, p: CraftParams, skip: int
+) -> list[np.ndarray]:
+    """Keys raised where the cage would pass a post lower than over its top.
+
+    A key whose cage (or the cage one key before or after it: the move between them
+    sweeps the cage along) reaches a post other than ``skip`` goes at least
+    :data:`_CAGE_BELOW_M` + :data:`_FIXTURE_CLEAR_M` over the post's top.
+    """
+    safe = p.h + _CAGE_BELOW_M + _FIXTURE_CLEAR_M
+    hit = [_cage_hits(q, y, posts, p.r, skip) for q, y in zip(pts, yaws, strict=True)]
+    out = []
+    for k, q in enumerate(pts):
+        near = any(hit[max(k - 1, 0) : k + 2])
+        out.append(np.array([q[0], q[1], max(float(q[2]), safe)]) if near else q)
+    return out
 
 
 def _lay_point(f0: np.ndarray, f1: np.ndarray) -> tuple[np.ndarray, float]:
@@ -359,6 +507,10 @@ def plan_craft(
     """
     p = craft_params(cell) if params is None else params
     route = job.route_fixtures()
+    # the posts the cage must keep clear of: every peg and C-clip on the board
+    post_ids = [f.id for f in job.fixtures if f.type in ("peg", "cclip")]
+    posts = np.array([f.xyz[:2] for f in job.fixtures if f.type in ("peg", "cclip")])
+    posts = posts.reshape(-1, 2)
     signs = [e.sign for e in job.routing]
     xyz = [f.xyz for f in route]
     z0 = float(xyz[0][2])
@@ -432,13 +584,38 @@ def plan_craft(
             # is laid over it, on the wrong side
             g3_low = np.array([*g.g3[:2], z_lay])
             g4, g5 = np.array([*g.g4[:2], z_lay]), np.array([*g.g5[:2], z_lay])
-            g1 = _g1(g.g1, i, z_lay)
-            key_pts = [g1, g.g2, g.g3, g3_low, g4, g5]
+            g3_low, g4, g5 = _lay_clear(g3_low, g4, g5, prev, fx.xyz, p)
+            g3 = np.array([*g3_low[:2], g.g3[2]])  # lowered in place
+            g1 = _g1(_back_from_posts(g.g1, prev, posts, p, i), i, z_lay)
+            key_pts = [g1, g.g2, g3, g3_low, g4, g5]
             key_yaws = [_yaw(prev, q) for q in key_pts[:5]] + [_yaw(fx.xyz, g.g5)]
             # up from G1 to G2 no steeper than the glide slope from the last fixture
             up, up_yaws = _climb(g1, g.g2, key_yaws[0], key_yaws[1], prev)
             pts = [g1, *up, *key_pts[2:]]
             yaws = [key_yaws[0], *up_yaws, *key_yaws[2:]]
+            # the slide back and the climb keep the cage off the posts it passes (the
+            # last fixture's excepted: the cable leaves it there); a slide back that
+            # would pass a post (the first, from beyond F1 back over it) goes over it
+            from_post = post_ids.index(route[i - 1].id) if route[i - 1].id in post_ids else -1
+            g0 = arms.p[leader]
+            if any(
+                _cage_hits(g0[:2] + t * (g1[:2] - g0[:2]), yaw, posts, p.r, from_post)
+                for t in np.linspace(0.0, 1.0, 9)
+                for yaw in (arms.yaw[leader], key_yaws[0])
+            ):
+                # up at G0, over to G1 and down: clear of the posts on the way
+                safe = p.h + _CAGE_BELOW_M + _FIXTURE_CLEAR_M
+                hop = [
+                    np.array([g0[0], g0[1], max(safe, float(g0[2]))]),
+                    np.array([g1[0], g1[1], max(safe, float(g1[2]))]),
+                ]
+                pts, yaws = [*hop, *pts], [key_yaws[0], key_yaws[0], *yaws]
+            # G4 -> G5 round the fixture on an arc, not along the chord (which cuts
+            # through the post when the turn is large)
+            arc, arc_yaws = _around(g4, g5, fx.xyz, signs[i])
+            pts, yaws = [*pts[:-1], *arc, pts[-1]], [*yaws[:-1], *arc_yaws, yaws[-1]]
+            n_lay = 3 + len(arc)  # G3 low, G4, the arc and G5 lay the cable: they stay low
+            pts = _over_posts(pts[:-n_lay], yaws[:-n_lay], posts, p, from_post) + pts[-n_lay:]
             steps.append(
                 Step(
                     "unimanual",
@@ -461,7 +638,9 @@ def plan_craft(
             side = leader_side(source, fx.xyz, nxt, yaw_clip, leader == "right")
             g2 = bimanual_goal(fx.xyz, yaw_clip, side, z0, p)
             up, up_yaws = _climb(g1, g2, _yaw(prev, g1), yaw_clip, prev)
-            lead_keys = arms.path(leader, [g1, *up], [_yaw(prev, g1), *up_yaws])
+            from_post = post_ids.index(route[i - 1].id) if route[i - 1].id in post_ids else -1
+            lead_pts = _over_posts([g1, *up], [_yaw(prev, g1), *up_yaws], posts, p, from_post)
+            lead_keys = arms.path(leader, lead_pts, [_yaw(prev, g1), *up_yaws])
             steps.append(
                 Step("bimanual", fx.id, MappingProxyType({leader: lead_keys}), leader=leader)
             )

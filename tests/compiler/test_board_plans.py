@@ -169,6 +169,9 @@ def test_the_leader_lowers_the_cable_beside_a_peg_before_sweeping_it_against_it(
     plan = build_board_plan(job, CELL)
     (step,) = [s for s in plan.steps if s.kind == "unimanual"]
     (keys,) = step.moves.values()
-    g3, g3_low, g4 = keys.p[-4], keys.p[-3], keys.p[-2]
+    # G3 the last key over the lay height, then G3 low, G4 (then the arc to G5)
+    low = np.flatnonzero(keys.p[:, 2] < 0.5 * 0.03)
+    first = int(low[low > np.argmax(keys.p[:, 2])][0])
+    g3, g3_low, g4 = keys.p[first - 1], keys.p[first], keys.p[first + 1]
     np.testing.assert_allclose(g3_low[:2], g3[:2], atol=1e-12, err_msg="G3 lowered in place")
     assert g3_low[2] == pytest.approx(g4[2]) and g3_low[2] < 0.5 * 0.03 < g3[2]
