@@ -812,8 +812,9 @@ A board step's keys are joined by straight tool moves, so its joint path turns
 sharply at the keys and little between them. Blended within the tool tolerance, a
 sharp corner is so tight that the jerk limit (the term of the path's third
 derivative) slows the arm to a crawl there, for longer than a stop takes. With the
-keys that turn by more than 20 degrees as stops, each example board's timed motion is
-1-4 % shorter, 252.6 s over the eleven instead of 258.6 s (with 45 degrees 253.2 s,
+keys that turn by more than 20 degrees as stops, each example board's timed motion was
+1-4 % shorter (the plans of before the cage's clearance, ``craft._cage_hits``): 252.6 s
+over the eleven instead of 258.6 s (with 45 degrees 253.2 s,
 with 8 degrees 254.7 s; with 3 degrees board 11 is slower than without stops, 8.19 s
 against 8.11 s, as the stops then reach the gentle bends of the climbs)."""
 
