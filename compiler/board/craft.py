@@ -333,7 +333,7 @@ def _around(
 
 
 def _back_from_posts(
-    g1: np.ndarray, source: np.ndarray, posts: np.ndarray, p: CraftParams, i: int
+    g1: np.ndarray, source: np.ndarray, posts: np.ndarray, p: CraftParams, i: int, skip: int
 ) -> np.ndarray:
     """G1 of eq. 1, drawn back towards the last fixture until its cage clears the posts.
 
@@ -342,17 +342,14 @@ def _back_from_posts(
     :func:`_g1`) the cage then stood over that fixture, under its top (a real cell's
     gripper would hit it; the simulated one passed through it and dragged the cable
     with it). Drawn back in steps of 5 % down to a third of the way; the original
-    when no step clears.
+    when no step clears. Post ``skip`` (the last fixture's, where the cable leaves
+    it) is not checked.
     """
     if i < 2:
         return g1
     src = np.asarray(source, dtype=float)[:2]
     d = np.asarray(g1, dtype=float)[:2] - src
     yaw = math.atan2(float(d[1]), float(d[0]))
-    # the last fixture's own post is not checked: the cable leaves it there
-    skip = int(np.argmin(np.linalg.norm(posts - src, axis=1))) if len(posts) else -1
-    if skip >= 0 and float(np.linalg.norm(posts[skip] - src)) > 1e-6:
-        skip = -1
     for k in np.arange(1.0, 0.33, -0.05):
         xy = src + k * d
         if not _cage_hits(xy, yaw, posts, p.r, skip):
@@ -573,6 +570,8 @@ def plan_craft(
 
     for i in range(1, len(route)):
         fx: Fixture = route[i]
+        # the post the cable leaves (none after a connector): the leader starts beside it
+        from_post = post_ids.index(route[i - 1].id) if route[i - 1].id in post_ids else -1
         prev = xyz[i - 1]
         nxt = xyz[i + 1] if i + 1 < len(xyz) else xyz[i] + (xyz[i] - prev)
         if fx.type in ("peg", "cclip"):
@@ -586,7 +585,7 @@ def plan_craft(
             g4, g5 = np.array([*g.g4[:2], z_lay]), np.array([*g.g5[:2], z_lay])
             g3_low, g4, g5 = _lay_clear(g3_low, g4, g5, prev, fx.xyz, p)
             g3 = np.array([*g3_low[:2], g.g3[2]])  # lowered in place
-            g1 = _g1(_back_from_posts(g.g1, prev, posts, p, i), i, z_lay)
+            g1 = _g1(_back_from_posts(g.g1, prev, posts, p, i, from_post), i, z_lay)
             key_pts = [g1, g.g2, g3, g3_low, g4, g5]
             key_yaws = [_yaw(prev, q) for q in key_pts[:5]] + [_yaw(fx.xyz, g.g5)]
             # up from G1 to G2 no steeper than the glide slope from the last fixture
@@ -596,7 +595,6 @@ def plan_craft(
             # the slide back and the climb keep the cage off the posts it passes (the
             # last fixture's excepted: the cable leaves it there); a slide back that
             # would pass a post (the first, from beyond F1 back over it) goes over it
-            from_post = post_ids.index(route[i - 1].id) if route[i - 1].id in post_ids else -1
             g0 = arms.p[leader]
             if any(
                 _cage_hits(g0[:2] + t * (g1[:2] - g0[:2]), yaw, posts, p.r, from_post)
@@ -638,7 +636,6 @@ def plan_craft(
             side = leader_side(source, fx.xyz, nxt, yaw_clip, leader == "right")
             g2 = bimanual_goal(fx.xyz, yaw_clip, side, z0, p)
             up, up_yaws = _climb(g1, g2, _yaw(prev, g1), yaw_clip, prev)
-            from_post = post_ids.index(route[i - 1].id) if route[i - 1].id in post_ids else -1
             lead_pts = _over_posts([g1, *up], [_yaw(prev, g1), *up_yaws], posts, p, from_post)
             lead_keys = arms.path(leader, lead_pts, [_yaw(prev, g1), *up_yaws])
             steps.append(

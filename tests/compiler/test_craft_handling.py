@@ -144,9 +144,9 @@ def test_the_cage_footprint_meets_a_post_ahead_or_beside_it_and_not_beyond():
     assert not hits(np.array([0.0, 0.0]), 0.0, np.zeros((0, 2)), r)
 
 
-def _lay_start(keys: object) -> int:
+def _lay_start(keys: craft.ArmKeys) -> int:
     """The index of G3 lowered: the first key under half the post after the highest."""
-    p = keys.p  # type: ignore[attr-defined]
+    p = keys.p
     low = np.flatnonzero(p[:, 2] < 0.5 * P.h)
     return int(low[low > np.argmax(p[:, 2])][0])
 
