@@ -13,6 +13,12 @@ board tier and for the switchgear (path) examples. The goals (issue "Cell runtim
 MuJoCo simulation"): completion >= 0.95, <= 5 s of execution per fixture, real-time
 factor >= 1 for the YuMi board scene with a 2 m cable.
 
+Examples whose programs control the grip's tension (the switchgear jobs) also give the
+report's tension figures over their trials: the share of the controlled time within
+20 % of the set-point (mean and least), the rms tension error (mean and most) and the
+wrench estimate's rms error (mean and most). Their goals (issue "Controllers in the
+loop"): ``within_20pct`` >= 0.9, no drop, estimate error <= 0.3 N.
+
 A trial is chaotic: a change that moves one example's mean by less than about two
 standard errors is not told apart from a change of seeds. ``--jobs`` runs trials in
 that many processes (each trial is deterministic, so the figures do not change, but
@@ -71,6 +77,10 @@ def trial(path: Path, seed: int) -> dict[str, Any]:
         "execution_s_per_fixture": rep["execution_time_s"] / max(len(rep["fixtures"]), 1),
         "realtime_factor": rep["sim_time_s"] / wall,
         "drops": rep["tension"]["drops"],
+        # None where the program never controls the tension (board jobs)
+        "within_20pct": rep["tension"]["within_20pct"],
+        "tension_rms_N": rep["tension"]["rms_error_N"],
+        "estimate_rms_N": rep["wrench_estimate"]["rms_error_N"],
         "stopped_early": rep["stopped_early"],
         "fixtures": [
             {"id": f["id"], "type": f["type"], "routed": f["routed"], "reason": f["reason"]}
@@ -95,10 +105,39 @@ def _stderr(values: Sequence[float]) -> float | None:
     return float(np.std(values, ddof=1) / math.sqrt(len(values)))
 
 
+def _figures(done: Sequence[dict[str, Any]], key: str) -> list[float]:
+    """A tension figure of the trials that have it (a trial without control has None)."""
+    return [float(t[key]) for t in done if t.get(key) is not None]
+
+
+def tension_of(done: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The tension figures over the trials, or ``None`` where no trial controlled it.
+
+    ``within_20pct`` and ``tension_rms_N`` as the mean and the worst trial's
+    (``within_20pct_min``, ``tension_rms_max_N``), ``estimate_rms_N`` likewise, and the
+    drops of all the trials together.
+    """
+    within = _figures(done, "within_20pct")
+    if not within:
+        return None
+    rms = _figures(done, "tension_rms_N")
+    est = _figures(done, "estimate_rms_N")
+    return {
+        "trials": len(within),
+        "within_20pct": _mean(within),
+        "within_20pct_min": min(within),
+        "tension_rms_N": _mean(rms),
+        "tension_rms_max_N": max(rms) if rms else None,
+        "estimate_rms_N": _mean(est),
+        "estimate_rms_max_N": max(est) if est else None,
+        "drops": sum(int(t["drops"]) for t in done if t.get("within_20pct") is not None),
+    }
+
+
 def summarize(
     example: str, job: str, group: str, trials: Sequence[dict[str, Any]]
 ) -> dict[str, Any]:
-    """One example's row: means over its trials, the spread, per-fixture shares."""
+    """One example's row: means over its trials, the spread, per-fixture shares, tension."""
     done = [t for t in trials if "error" not in t]
     errors = [f"seed {t['seed']}: {t['error']}" for t in trials if "error" in t]
     ratios = [float(t["completion_ratio"]) for t in done]
@@ -125,6 +164,7 @@ def summarize(
         "realtime_factor": _mean([t["realtime_factor"] for t in done]),
         "drops_per_trial": _mean([float(t["drops"]) for t in done]),
         "stopped_early": sum(bool(t["stopped_early"]) for t in done),
+        "tension": tension_of(done),
         "fixtures": [
             {
                 "id": r["id"],
@@ -154,6 +194,23 @@ def groups_of(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, float | Non
             ),
             "execution_s_per_fixture": _mean([r["execution_s_per_fixture"] for r in sel]),
         }
+        held = [r["tension"] for r in sel if r.get("tension") is not None]
+        if held:
+            out[g].update(
+                {
+                    "within_20pct": _mean([t["within_20pct"] for t in held]),
+                    "within_20pct_min": min(t["within_20pct_min"] for t in held),
+                    "drops": sum(t["drops"] for t in held),
+                    "estimate_rms_max_N": max(
+                        (
+                            t["estimate_rms_max_N"]
+                            for t in held
+                            if t["estimate_rms_max_N"] is not None
+                        ),
+                        default=None,
+                    ),
+                }
+            )
     return out
 
 
@@ -171,6 +228,15 @@ def _print_row(r: dict[str, Any]) -> None:
         + (f"  errors: {r['errors']}" if r["errors"] else ""),
         flush=True,
     )
+    t = r.get("tension")
+    if t is not None:
+        print(
+            f"    tension within 20 % {_fmt(t['within_20pct'])} (least "
+            f"{_fmt(t['within_20pct_min'])}), rms error {_fmt(t['tension_rms_N'])} N (most "
+            f"{_fmt(t['tension_rms_max_N'])}), {t['drops']} drops in {t['trials']} trials; "
+            f"estimate error {_fmt(t['estimate_rms_N'], 3)} N (most "
+            f"{_fmt(t['estimate_rms_max_N'], 3)})"
+        )
     for f in r["fixtures"]:
         misses = ", ".join(f"{k} x{v}" for k, v in f["misses"].items())
         print(
@@ -209,6 +275,13 @@ def main() -> None:
             print(
                 f"{g:<10} completion {_fmt(v['completion_ratio'])} +- "
                 f"{_fmt(v['completion_stderr'])}, {_fmt(v['execution_s_per_fixture'], 1)} s/fixture"
+                + (
+                    f", tension within 20 % {_fmt(v['within_20pct'])} (least "
+                    f"{_fmt(v['within_20pct_min'])}), {v['drops']} drops, estimate error "
+                    f"at most {_fmt(v['estimate_rms_max_N'], 3)} N"
+                    if "within_20pct" in v
+                    else ""
+                )
             )
 
 

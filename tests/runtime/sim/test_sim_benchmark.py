@@ -23,14 +23,25 @@ def bench() -> ModuleType:
     return module
 
 
-def _trial(seed: int, ratio: float, routed: list[bool], drops: int = 0) -> dict[str, object]:
+def _trial(
+    seed: int,
+    ratio: float,
+    routed: list[bool],
+    drops: int = 0,
+    tension: tuple[float, float, float] | None = None,
+) -> dict[str, object]:
+    """A trial's figures; ``tension``: (within_20pct, rms error, estimate error)."""
     reasons = ["not passed clockwise (spatial sign)", "not in the channel (nearest 6.7 mm away)"]
+    within, rms, est = (None, None, None) if tension is None else tension
     return {
         "seed": seed,
         "completion_ratio": ratio,
         "execution_s_per_fixture": 4.0 + seed,
         "realtime_factor": 1.5,
         "drops": drops,
+        "within_20pct": within,
+        "tension_rms_N": rms,
+        "estimate_rms_N": est,
         "stopped_early": seed == 2,
         "fixtures": [
             {"id": 1, "type": "peg", "routed": routed[0], "reason": reasons[0]},
@@ -95,3 +106,40 @@ def test_a_group_averages_its_examples_and_adds_their_variances(bench: ModuleTyp
     # an example of one trial has no spread, so neither has its group
     assert groups["tier2"]["completion_ratio"] == pytest.approx(0.25)
     assert groups["tier2"]["completion_stderr"] is None
+
+
+def test_the_tension_figures_are_the_mean_and_the_worst_trial(bench: ModuleType) -> None:
+    trials = [
+        _trial(0, 1.0, [True, True], drops=0, tension=(0.9, 0.5, 0.05)),
+        _trial(1, 0.5, [True, False], drops=2, tension=(0.6, 1.5, 0.25)),
+        {"seed": 2, "error": "the simulation diverged"},
+    ]
+    t = bench.summarize("01-bench", "BENCH-01", "switchgear", trials)["tension"]
+    assert t["trials"] == 2
+    assert (t["within_20pct"], t["within_20pct_min"]) == (pytest.approx(0.75), 0.6)
+    assert (t["tension_rms_N"], t["tension_rms_max_N"]) == (pytest.approx(1.0), 1.5)
+    assert (t["estimate_rms_N"], t["estimate_rms_max_N"]) == (pytest.approx(0.15), 0.25)
+    assert t["drops"] == 2
+    # a board program never controls the tension: no figures, though it may drop
+    board = bench.summarize("11-board", "B", "tier1", [_trial(0, 1.0, [True, True], drops=3)])
+    assert board["tension"] is None
+    assert board["drops_per_trial"] == pytest.approx(3.0)
+
+
+def test_a_group_with_tension_control_gives_its_mean_its_worst_and_its_drops(
+    bench: ModuleType,
+) -> None:
+    rows = [
+        bench.summarize("a", "A", "switchgear", [_trial(0, 1.0, [True, True], 1, (0.8, 1.0, 0.1))]),
+        bench.summarize(
+            "b", "B", "switchgear", [_trial(0, 0.5, [True, False], 2, (0.4, 2.0, 0.3))]
+        ),
+        bench.summarize("c", "C", "tier1", [_trial(0, 1.0, [True, True], 5)]),
+    ]
+    groups = bench.groups_of(rows)
+    sw = groups["switchgear"]
+    assert sw["within_20pct"] == pytest.approx(0.6)
+    assert sw["within_20pct_min"] == pytest.approx(0.4)
+    assert sw["drops"] == 3
+    assert sw["estimate_rms_max_N"] == pytest.approx(0.3)
+    assert "within_20pct" not in groups["tier1"]
