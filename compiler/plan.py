@@ -6,6 +6,7 @@ secondary trajectory, the sampled path) so each can be inspected and tested.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,6 +72,8 @@ class Plan:
         operations: the rewritten operations, in path order.
         trajectories: the key poses of each operation, same order.
         path: the interpolated path through all of them.
+        warnings: what the plan does but the cable will not follow, one message per
+            point (:func:`entry_warning`).
     """
 
     job: PathJob
@@ -79,6 +82,7 @@ class Plan:
     operations: tuple[Operation, ...]
     trajectories: tuple[Keys, ...]
     path: SampledPath
+    warnings: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         """The plan as the JSON object ``wireloom plan --json`` prints."""
@@ -105,6 +109,7 @@ class Plan:
                 "start": _rounded(self.path.p[0]),
                 "end": _rounded(self.path.p[-1]),
             },
+            "warnings": list(self.warnings),
         }
 
 
@@ -239,6 +244,62 @@ def _cornerfix(job: PathJob, op: Operation, cur: _Cursor, params: TrajectoryPara
     )
 
 
+_HOLDS = frozenset({"start", "fix", "cornerfix", "uclip", "corner", "peg"})
+"""Labels of the points that hold the cable where it passes: a via holds nothing."""
+
+
+def wiring_yaw(job: PathJob, index: int) -> float:
+    """A point's wiring direction, along which the cable is inserted there [rad].
+
+    The point's own frame when the job gives one, else the leg into it (out of it at
+    the start). The simulated cell lays its clamps and U-clips along it.
+    """
+    point = job.points[index]
+    if point.quat_xyzw is not None:
+        x_axis = Rotation.from_quat(point.quat_xyzw).apply([1.0, 0.0, 0.0])
+        return math.atan2(float(x_axis[1]), float(x_axis[0]))
+    a = job.points[index - 1].xyz if index > 0 else point.xyz
+    b = point.xyz if index > 0 else job.points[min(1, len(job.points) - 1)].xyz
+    d = b[:2] - a[:2]
+    return math.atan2(float(d[1]), float(d[0])) if float(np.hypot(d[0], d[1])) > 1e-9 else 0.0
+
+
+def entry_warning(job: PathJob, op: Operation, params: TrajectoryParams) -> str | None:
+    """Where the cable cannot follow a Fix, CornerFix or U-clip into its channel.
+
+    Taut, the cable runs straight into the channel from the last point that holds it
+    (:data:`_HOLDS`; a CornerFix's corner holds it only when it is a corner or peg):
+    a via on the way bends the gripper's path, not the cable's. More than
+    ``max_entry_angle_deg`` off the channel, the cable does not go in; the plan is
+    still made (the gripper can do it) and the message says which via holds nothing.
+    """
+    if op.kind not in ("fix", "uclip", "cornerfix"):
+        return None
+    index = op.indices[-1]
+    before = op.indices[0] if op.kind == "cornerfix" and len(op.indices) == 2 else index - 1
+    held = next(i for i in range(before, -1, -1) if i == 0 or job.points[i].label in _HOLDS)
+    run = job.points[index].xyz[:2] - job.points[held].xyz[:2]
+    if float(np.hypot(run[0], run[1])) < 1e-9:
+        return None
+    off = math.atan2(float(run[1]), float(run[0])) - wiring_yaw(job, index)
+    angle = math.degrees(abs((off + math.pi) % (2.0 * math.pi) - math.pi))
+    if angle <= params.max_entry_angle_deg:
+        return None
+    what = "U-clip" if op.kind == "uclip" else "clamp"
+    vias = [str(i) for i in range(held + 1, index) if job.points[i].label == "via"]
+    fix = (
+        f"point {', '.join(vias)} (via) holds nothing; make it a corner or peg, or turn"
+        if vias
+        else "turn"
+    )
+    return (
+        f"point {index} ({job.points[index].label}): the cable runs straight from point "
+        f"{held} ({job.points[held].label}) and reaches the {what} {angle:.0f} deg off "
+        f"its channel (max_entry_angle_deg {params.max_entry_angle_deg:g}): it will not go "
+        f"in; {fix} the channel along the cable (quat_xyzw)"
+    )
+
+
 _BUILDERS: Mapping[str, _Builder] = {
     "start": _start,
     "move": _move,
@@ -277,6 +338,7 @@ def build_plan(
             first.xyz.copy(), _heading_quat(first, job.points[1].xyz - first.xyz, yaw_quat(0.0))
         )
         trajectories = []
+        warnings: list[str] = []
         steps: list[tuple[float, float]] = []
         for op in operations:
             builder = _BUILDERS[op.kind]
@@ -292,6 +354,9 @@ def build_plan(
                     ) from exc
                 raise
             trajectories.append(keys)
+            warning = entry_warning(job, op, op_params)
+            if warning is not None:
+                warnings.append(warning)
             steps.append((op_params.max_step_m, op_params.max_step_rad))
             cur = _Cursor(keys.p[-1].copy(), keys.q[-1].copy())
         path = interpolate(trajectories, [s[0] for s in steps], [s[1] for s in steps])
@@ -306,4 +371,5 @@ def build_plan(
         operations=tuple(operations),
         trajectories=tuple(trajectories),
         path=path,
+        warnings=tuple(warnings),
     )

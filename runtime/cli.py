@@ -140,6 +140,8 @@ def plan(
         f"path: {path.samples} samples, {path.length_m:.3f} m, "
         f"max step {result.params.max_step_m * 1000:.1f} mm"
     )
+    for warning in result.warnings:
+        console.print(f"[yellow]warning:[/yellow] {warning}", markup=True, highlight=False)
     if plot is not None:
         console.print(f"plot: {plot}")
 

@@ -86,6 +86,10 @@ trajectories:
   corner_lift_m: 0.025         # CornerFix: the rotation's rise above the clamp: the cable
                                #   over the clamp's lips, the gripper under the corner
                                #   peg's top (30 mm, sim.fixture_height_m)
+  max_entry_angle_deg: 20.0    # Fix, CornerFix, U-clip: warn where the cable's straight run
+                               #   from the last point that holds it (not a via) is more
+                               #   than this off the channel (simulated: 17.7 deg took the
+                               #   cable in 5 trials of 6, 28 and 34 deg in none of 6)
 
 # Timing and execution (compiler/pipeline.py, MotionParams).
 motion:

@@ -117,6 +117,7 @@ trajectories:
   max_elongation_m: 0.12
   clamp_top_clearance_m: 0.025
   corner_lift_m: 0.025
+  max_entry_angle_deg: 20.0
 
 motion:
   tool_tolerance_m: 0.001

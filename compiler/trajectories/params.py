@@ -64,6 +64,13 @@ class TrajectoryParams:
             about the corner peg raises the gripper [m]: over the clamp's lips, but
             under the peg's top, or the cable wrapped round the peg is drawn up over
             it (ours: the paper raises the wire "on top of the clamp").
+        max_entry_angle_deg: Fix, CornerFix, U-clip: the largest angle between the
+            clamp's (clip's) channel and the cable's straight run into it from the
+            last point that holds the cable (the start, a clamp, a clip, a corner or
+            peg) [deg]. A via holds nothing: the taut cable cuts its corner and
+            reaches the channel at an angle; beyond this one the plan warns (ours; in
+            simulation a clip 17.7 deg off took the cable in five trials of six, a
+            clip 28 deg off and a clamp 34 deg off in none of six).
     """
 
     epsilon_m: float = 0.002
@@ -83,6 +90,7 @@ class TrajectoryParams:
     max_elongation_m: float = 0.12
     clamp_top_clearance_m: float = 0.025
     corner_lift_m: float = 0.025
+    max_entry_angle_deg: float = 20.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -97,6 +105,7 @@ class TrajectoryParams:
             "uclip_lift_m",
             "max_elongation_m",
             "corner_lift_m",
+            "max_entry_angle_deg",
         )
         for name in positive:
             if getattr(self, name) <= 0.0:

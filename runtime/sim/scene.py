@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 import cells
 from compiler.errors import SimError
@@ -451,20 +450,11 @@ def _board_fixtures(job: BoardJob, cell: cells.Cell, params: SimParams) -> list[
 def _heading_yaws(job: PathJob) -> list[float]:
     """Each path point's wiring direction as the compiler takes it [rad].
 
-    The point's own frame when the job gives one, else the leg into it (out of it at
-    the start).
+    :func:`compiler.plan.wiring_yaw`: the point's own frame, else the leg into it.
     """
-    xyz = [p.xyz for p in job.points]
-    out = []
-    for i, p in enumerate(job.points):
-        if p.quat_xyzw is not None:
-            x_axis = Rotation.from_quat(p.quat_xyzw).apply([1.0, 0.0, 0.0])
-            out.append(math.atan2(x_axis[1], x_axis[0]))
-            continue
-        a, b = (xyz[i - 1], xyz[i]) if i > 0 else (xyz[0], xyz[min(1, len(xyz) - 1)])
-        d = b[:2] - a[:2]
-        out.append(math.atan2(d[1], d[0]) if np.linalg.norm(d) > 1e-9 else 0.0)
-    return out
+    from compiler.plan import wiring_yaw
+
+    return [wiring_yaw(job, i) for i in range(len(job.points))]
 
 
 def _path_fixtures(job: PathJob, params: SimParams) -> list[SceneFixture]:

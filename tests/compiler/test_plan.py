@@ -141,13 +141,16 @@ def test_path_properties(data):
 
 
 def _job(points, job_id="TIGHT-1"):
+    """A path job of ``(label, xyz)`` points; a third entry adds to the point's mapping."""
     return jobs.parse(
         {
             "kind": "path",
             "id": job_id,
             "cell": "panda-switchgear",
             "cable": {"diameter_mm": 4.0, "length_m": 2.0},
-            "points": [{"label": lab, "xyz": xyz} for lab, xyz in points],
+            "points": [
+                {"label": p[0], "xyz": p[1], **(p[2] if len(p) > 2 else {})} for p in points
+            ],
         }
     )
 
@@ -251,3 +254,82 @@ def test_a_turn_after_a_fixture_with_the_fingers_along_the_vertical_stays_finite
     plan = build_plan(job, CELL)
     assert all(np.isfinite(k.p).all() and np.isfinite(k.q).all() for k in plan.trajectories)
     assert len(plan.trajectories[-1].p) == 2
+
+
+# a U-clip behind a corner: from the clip at point 1 round point 2 to the clip at
+# point 3, whose channel runs along the leg from point 2 (+y); the cable's straight run
+# from point 1 comes in atan2(0.15, 0.08) = 61.9 deg, 28.1 deg off it
+_VIA_CORNER = [
+    ("start", [0.02, 0.05, 0.05]),
+    ("uclip", [0.22, 0.05, 0.05]),
+    ("via", [0.30, 0.05, 0.05]),
+    ("uclip", [0.30, 0.20, 0.05]),
+    ("end", [0.30, 0.35, 0.05]),
+]
+
+
+def _with(points, k, extra):
+    """``points`` with point ``k``'s mapping extended by ``extra``."""
+    return [(*pt, extra) if i == k else pt for i, pt in enumerate(points)]
+
+
+def test_a_clip_behind_a_via_corner_is_warned_of_naming_the_via():
+    plan = build_plan(_job(_VIA_CORNER, "VIA-1"), CELL)
+    (warning,) = plan.warnings
+    assert warning.startswith(
+        "point 3 (uclip): the cable runs straight from point 1 (uclip) and reaches the "
+        "U-clip 28 deg off its channel (max_entry_angle_deg 20): it will not go in; "
+        "point 2 (via) holds nothing"
+    )
+    assert plan.to_json()["warnings"] == [warning]
+
+
+def test_a_held_corner_a_turned_clip_a_slight_bend_or_a_wider_limit_give_no_warning():
+    # a corner point carries a peg, which holds the cable's turn
+    held = [(lab if i != 2 else "corner", xyz) for i, (lab, xyz) in enumerate(_VIA_CORNER)]
+    assert build_plan(_job(held), CELL).warnings == ()
+    # the clip's channel turned along the run from point 1 (61.9 deg)
+    half = math.radians(61.9) / 2.0
+    turned = _with(_VIA_CORNER, 3, {"quat_xyzw": [0.0, 0.0, math.sin(half), math.cos(half)]})
+    assert build_plan(_job(turned), CELL).warnings == ()
+    # the point's own limit lets the 28 deg through
+    wide = _with(_VIA_CORNER, 3, {"params": {"max_entry_angle_deg": 30}})
+    assert build_plan(_job(wide), CELL).warnings == ()
+    # run from point 1 at atan2(0.04, 0.18) = 12.5 deg, channel along the leg from the
+    # via at atan2(0.04, 0.10) = 21.8 deg: 9.3 deg off
+    slight = [
+        ("start", [0.02, 0.05, 0.05]),
+        ("uclip", [0.12, 0.05, 0.05]),
+        ("via", [0.20, 0.05, 0.05]),
+        ("uclip", [0.30, 0.09, 0.05]),
+        ("end", [0.33, 0.30, 0.05]),
+    ]
+    assert build_plan(_job(slight), CELL).warnings == ()
+
+
+def test_a_cornerfix_about_a_via_is_warned_of_and_about_a_corner_not():
+    # a CornerFix turns the cable about its corner: at a via nothing holds it, and the
+    # run from the clamp at point 1 reaches the next clamp atan2(0.08, -0.12) off: 33.7 deg
+    points = [
+        ("start", [0.30, 0.10, 0.06]),
+        ("fix", [0.30, 0.26, 0.06]),
+        ("via", [0.30, 0.34, 0.06]),
+        ("cornerfix", [0.18, 0.34, 0.06]),
+        ("end", [0.05, 0.34, 0.06]),
+    ]
+    plan = build_plan(_job(points), CELL)
+    assert [op.rule for op in plan.operations][2] == "via-then-cornerfix"
+    (warning,) = plan.warnings
+    assert "from point 1 (fix) and reaches the clamp 34 deg off its channel" in warning
+    points[2] = ("corner", points[2][1])
+    plan = build_plan(_job(points), CELL)
+    assert [op.kind for op in plan.operations] == ["start", "fix", "cornerfix", "end"]
+    assert plan.warnings == ()
+
+
+def test_the_examples_warn_where_their_fixtures_cannot_take_the_cable():
+    # 02's second clip and 03's last clamp sit behind via corners: no trial routes them
+    warned = {p.stem: build_plan(jobs.load(p)).warnings for p in EXAMPLES}
+    assert [w.split(":")[0] for w in warned["02-harness-uclips"]] == ["point 4 (uclip)"]
+    assert [w.split(":")[0] for w in warned["03-pegs-cornerfix"]] == ["point 6 (cornerfix)"]
+    assert warned["01-bench"] == () and warned["04-zigzag-vias"] == ()

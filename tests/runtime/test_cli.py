@@ -95,3 +95,14 @@ def test_compile_refuses_a_clamp_too_close_to_the_next_fixture(tmp_path):
     assert result.exit_code == 2
     assert "job TIGHT-1: point 1: overshoot_m: point 2 is 0.030 m ahead" in result.stderr
     assert not out.exists()
+
+
+def test_plan_prints_the_warnings_and_puts_them_in_its_json():
+    job = ROOT / "examples" / "02-harness-uclips.yaml"
+    result = CliRunner().invoke(app, ["plan", str(job)])
+    assert result.exit_code == 0, result.stderr
+    text = " ".join(result.stdout.split())
+    assert "warning: point 4 (uclip): the cable runs straight from point 2 (uclip)" in text
+    result = CliRunner().invoke(app, ["plan", str(job), "--json"])
+    (warning,) = json.loads(result.stdout)["warnings"]
+    assert warning.startswith("point 4 (uclip)")
