@@ -227,6 +227,12 @@ def compile_(
         )
         raise typer.Exit(1)
     programs.save(prog, output)
+    if not isinstance(parsed, jobs.BoardJob):
+        from compiler.plan import build_plan
+
+        # what the program does but the cable will not follow (plan's warnings)
+        for warning in build_plan(parsed, cell, cell_rules(cell, rules or ())).warnings:
+            sys.stderr.write(f"wireloom: warning: {job}: job {parsed.id}: {warning}\n")
     summary = {
         "job": prog.job,
         "cell": prog.cell,

@@ -106,3 +106,13 @@ def test_plan_prints_the_warnings_and_puts_them_in_its_json():
     result = CliRunner().invoke(app, ["plan", str(job), "--json"])
     (warning,) = json.loads(result.stdout)["warnings"]
     assert warning.startswith("point 4 (uclip)")
+
+
+def test_compile_writes_the_program_and_warns_on_stderr(tmp_path):
+    job = ROOT / "examples" / "02-harness-uclips.yaml"
+    out = tmp_path / "b02.npz"
+    result = CliRunner().invoke(app, ["compile", str(job), "-o", str(out)])
+    assert result.exit_code == 0, result.stderr
+    assert out.is_file()
+    assert "wireloom: warning: " in result.stderr
+    assert "job HARNESS-B02: point 4 (uclip): the cable runs straight" in result.stderr
