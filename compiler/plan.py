@@ -287,11 +287,12 @@ def entry_warning(job: PathJob, op: Operation, params: TrajectoryParams) -> str 
         return None
     what = "U-clip" if op.kind == "uclip" else "clamp"
     vias = [str(i) for i in range(held + 1, index) if job.points[i].label == "via"]
-    fix = (
-        f"point {', '.join(vias)} (via) holds nothing; make it a corner or peg, or turn"
-        if vias
-        else "turn"
-    )
+    if len(vias) > 1:
+        fix = f"points {', '.join(vias)} (vias) hold nothing; make one a corner or peg, or turn"
+    elif vias:
+        fix = f"point {vias[0]} (via) holds nothing; make it a corner or peg, or turn"
+    else:
+        fix = "turn"
     return (
         f"point {index} ({job.points[index].label}): the cable runs straight from point "
         f"{held} ({job.points[held].label}) and reaches the {what} {angle:.0f} deg off "

@@ -282,6 +282,10 @@ def test_a_clip_behind_a_via_corner_is_warned_of_naming_the_via():
         "point 2 (via) holds nothing"
     )
     assert plan.to_json()["warnings"] == [warning]
+    # two vias between: either may become the corner
+    two = [*_VIA_CORNER[:2], ("via", [0.26, 0.05, 0.05]), *_VIA_CORNER[2:]]
+    (warning,) = build_plan(_job(two), CELL).warnings
+    assert "points 2, 3 (vias) hold nothing; make one a corner or peg" in warning
 
 
 def test_a_held_corner_a_turned_clip_a_slight_bend_or_a_wider_limit_give_no_warning():
