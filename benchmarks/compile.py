@@ -12,6 +12,13 @@ program's own constraints beyond the joint limits: the cap on the path speed fro
 the tools' top speeds, and, where a gripper holds the cable, the joint limits at the
 cell's ``cable_margin`` pace.
 
+The reference has no jerk limit; the program's timing meets it by filtering each
+rest-to-rest segment's profile with a moving average of length T = max_j(a_j / j_j),
+which adds exactly T to the segment (compiler/kinematics/timing.py). ``rests`` counts
+those segments and ``optimality_less_ramps`` is the ratio with ``rests`` x T taken off
+the motion: what is left is the profile's own excess over TOPP-RA (the holds at the
+rests, the ticks, the planning margin, the blends).
+
     python benchmarks/compile.py [--json]
 """
 
@@ -22,6 +29,10 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from compiler.kinematics.limits import JointLimits
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,6 +83,8 @@ def measure(path: Path, repeats: int = 5) -> dict[str, object]:
         tolerance=motion.tolerance_rad,
         speed_cap=cap,
     )
+    rests = len(motion.stops) + 1
+    ramps = rests * filter_length(motion.arm.limits)
     return {
         "job": program.job,
         "duration_s": round(program.duration_s, 4),
@@ -79,7 +92,16 @@ def measure(path: Path, repeats: int = 5) -> dict[str, object]:
         "compile_s": round(best, 4),
         "speedup": round(program.duration_s / best, 1),
         "optimality_ratio": round(stream.duration_s / reference, 4),
+        "rests": rests,
+        "optimality_less_ramps": round((stream.duration_s - ramps) / reference, 4),
     }
+
+
+def filter_length(limits: JointLimits) -> float:
+    """The jerk filter's length T = max_j(a_j / j_j) of joint limits [s]."""
+    import numpy as np
+
+    return float(np.max(limits.acceleration / limits.jerk))
 
 
 def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
@@ -113,6 +135,8 @@ def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
         toppra_duration(q, lim, stops=stops, tolerance=tol, speed_cap=cap)
         for q, lim, _, tol, cap, stops in motions
     )
+    rests = sum(len(m[5]) + 1 for m in motions)
+    ramps = sum((len(m[5]) + 1) * filter_length(m[1]) for m in motions)
     return {
         "job": program.job,
         "duration_s": round(program.duration_s, 4),
@@ -120,6 +144,8 @@ def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
         "compile_s": round(best, 4),
         "speedup": round(program.duration_s / best, 1),
         "optimality_ratio": round(motion_s / reference, 4),
+        "rests": rests,
+        "optimality_less_ramps": round((motion_s - ramps) / reference, 4),
     }
 
 
@@ -138,7 +164,8 @@ def main() -> int:
             print(
                 f"{row['job']:>14}: {row['duration_s']:7.3f} s program, compiled in "
                 f"{float(row['compile_s']) * 1000:6.1f} ms, speedup {row['speedup']:7.1f}, "  # type: ignore[arg-type]
-                f"optimality {shown}"
+                f"optimality {shown} ({row['optimality_less_ramps']:.3f} less the jerk "
+                f"filter's ramps at {row['rests']} rests)"
             )
     return 0
 
