@@ -525,6 +525,8 @@ def _run_sim(
         for f in summary["fixtures"]:
             mark = "ok  " if f["routed"] else "MISS"
             typer.echo(f"  {mark} {f['type']:<9} {f['id']:>3}: {f['reason']}")
+        for warning in summary["plan_warnings"]:
+            typer.echo(f"  plan warning: {warning}")
         tension = summary["tension"]
         if tension["within_20pct"] is not None:
             typer.echo(

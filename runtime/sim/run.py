@@ -94,6 +94,8 @@ class SimRun:
         video: the video written, or ``None``.
         tension: the report's ``tension`` and ``wrench_estimate`` fields
             (:func:`runtime.sim.tension.tension_report`).
+        warnings: a path job's plan warnings (:attr:`compiler.plan.Plan.warnings`):
+            the fixtures the plan cannot put the cable into, and why.
     """
 
     job: str
@@ -108,6 +110,7 @@ class SimRun:
     max_tension_N: float
     video: Path | None
     tension: dict[str, Any]
+    warnings: tuple[str, ...] = ()
 
     def report(self) -> dict[str, Any]:
         """The run report's simulation fields (see the README)."""
@@ -130,6 +133,7 @@ class SimRun:
             ),
             "completion_ratio_initial": round(self.initial.completion_ratio, 6),
             **self.tension,
+            "plan_warnings": list(self.warnings),
             "cable_final": np.round(self.cable_final, 6).tolist(),
             "cable_initial": np.round(self.cable_initial, 6).tolist(),
         }
@@ -179,6 +183,11 @@ def simulate(
                 from compiler.pipeline import compile_job
 
                 program = compile_job(job, cell)
+        warnings: tuple[str, ...] = ()
+        if not isinstance(job, BoardJob):
+            from compiler.plan import build_plan
+
+            warnings = build_plan(job, cell).warnings
         sim.place({a: program.q[a][0] for a in program.arms})
         duration = float(program.t[-1])
         if progress is not None:
@@ -208,5 +217,6 @@ def simulate(
             max_tension_N=sim.max_tension_N,
             video=written,
             tension=tension,
+            warnings=warnings,
         )
     return run

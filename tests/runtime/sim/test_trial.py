@@ -155,3 +155,4 @@ def test_the_switchgear_bench_routes_completely():
     assert report["completion_ratio_initial"] == 0.0
     assert report["execution_time_s"] <= 5.0 * len(report["fixtures"])
     assert report["tension"]["drops"] == 0
+    assert report["plan_warnings"] == []  # every clamp in line with the cable's run
