@@ -29,10 +29,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from compiler.kinematics.limits import JointLimits
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def measure(path: Path, repeats: int = 5) -> dict[str, object]:
     import cells
     from compiler import jobs
-    from compiler.kinematics.timing import toppra_duration
+    from compiler.kinematics.timing import filter_length, toppra_duration
     from compiler.pipeline import (
         build_motion,
         cell_checks,
@@ -97,13 +93,6 @@ def measure(path: Path, repeats: int = 5) -> dict[str, object]:
     }
 
 
-def filter_length(limits: JointLimits) -> float:
-    """The jerk filter's length T = max_j(a_j / j_j) of joint limits [s]."""
-    import numpy as np
-
-    return float(np.max(limits.acceleration / limits.jerk))
-
-
 def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
     import cells
     from compiler import jobs
@@ -123,7 +112,7 @@ def measure_board(path: Path, repeats: int = 5) -> dict[str, object]:
         best = min(best, time.perf_counter() - started)
         assert report.ok, report.to_json()
     assert program is not None
-    from compiler.kinematics.timing import toppra_duration
+    from compiler.kinematics.timing import filter_length, toppra_duration
 
     # each timed step's joint path (both arms side by side in a bimanual step) against
     # TOPP-RA on the same path with the same stops (its sharp corners) at the full

@@ -404,7 +404,10 @@ def sliding_samples(p: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
 
 
 def compile_job(
-    job: PathJob, cell: cells.Cell | None = None, rules: RuleTable | None = None
+    job: PathJob,
+    cell: cells.Cell | None = None,
+    rules: RuleTable | None = None,
+    warnings: list[str] | None = None,
 ) -> Program:
     """Compile a path job into a program: grasp, the timed joint stream, release.
 
@@ -412,6 +415,8 @@ def compile_job(
     diameter less the squeeze: the tension controller's feedforward), the arm follows the
     plan at the cell's rate within its joint limits, and the gripper opens at the
     end. Tension control is on where the tool slides along the cable (:func:`sliding_samples`).
+    When ``warnings`` is given, the plan's warnings are appended to it
+    (:attr:`compiler.plan.Plan.warnings`).
 
     Raises:
         UnreachableError, PlanError: the job cannot be compiled on this cell.
@@ -420,6 +425,8 @@ def compile_job(
     params = motion_params(cell)
     motion = build_motion(job, cell, rules)
     arm, plan = motion.arm, motion.plan
+    if warnings is not None:
+        warnings.extend(plan.warnings)
     rate = params.rate_hz
     try:
         # the gripper holds the cable all along the motion

@@ -207,6 +207,7 @@ def compile_(
 
     _check_output(output, "--output")
     started = time.perf_counter()
+    warnings: list[str] = []  # a path job's plan warnings
     parsed = jobs.load(job)
     cell = cells.load(parsed.cell)
     if isinstance(parsed, jobs.BoardJob):
@@ -214,7 +215,7 @@ def compile_(
 
         prog = _located(lambda: compile_board_job(parsed, cell), job, parsed.id)
     else:
-        prog = compile_job(parsed, cell, cell_rules(cell, rules or ()))
+        prog = compile_job(parsed, cell, cell_rules(cell, rules or ()), warnings=warnings)
     limits, fk = cell_checks(cell)
     report = check(prog, limits, fk)
     compile_s = time.perf_counter() - started
@@ -227,12 +228,8 @@ def compile_(
         )
         raise typer.Exit(1)
     programs.save(prog, output)
-    if not isinstance(parsed, jobs.BoardJob):
-        from compiler.plan import build_plan
-
-        # what the program does but the cable will not follow (plan's warnings)
-        for warning in build_plan(parsed, cell, cell_rules(cell, rules or ())).warnings:
-            sys.stderr.write(f"wireloom: warning: {job}: job {parsed.id}: {warning}\n")
+    for warning in warnings:  # what the program does but the cable will not follow
+        sys.stderr.write(f"wireloom: warning: {job}: job {parsed.id}: {warning}\n")
     summary = {
         "job": prog.job,
         "cell": prog.cell,

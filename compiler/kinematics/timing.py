@@ -75,6 +75,7 @@ __all__ = [
     "SpeedProblem",
     "TimedStream",
     "build_problem",
+    "filter_length",
     "sample_profile",
     "smooth_path",
     "solve_problem",
@@ -1051,13 +1052,18 @@ def _refined_grid(
     return grid[order], merged, cap
 
 
+def filter_length(limits: JointLimits) -> float:
+    """The jerk filter's length T = max_j(a_j / j_j) [s]: what it adds to each segment."""
+    return float(np.max(limits.acceleration / limits.jerk))
+
+
 def _plan_limits(limits: JointLimits, margin: float) -> tuple[tuple[np.ndarray, ...], float]:
     """The planning limits v, a, j as (n, 1) columns, and the filter's length T [s]."""
     lim = tuple(
         (np.asarray(x) * (margin * _PLAN_SHARE))[:, None]
         for x in (limits.velocity, limits.acceleration, limits.jerk)
     )
-    return lim, float(np.max(limits.acceleration / limits.jerk))
+    return lim, filter_length(limits)
 
 
 def _build(

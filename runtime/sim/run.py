@@ -174,6 +174,7 @@ def simulate(
     with sim:
         observed = sim.cable_initial_work
         assert observed is not None
+        warnings: list[str] = []  # a path job's plan warnings
         if program is None:
             if isinstance(job, BoardJob):
                 from compiler.board.compile import compile_board_job
@@ -182,12 +183,11 @@ def simulate(
             else:
                 from compiler.pipeline import compile_job
 
-                program = compile_job(job, cell)
-        warnings: tuple[str, ...] = ()
-        if not isinstance(job, BoardJob):
-            from compiler.plan import build_plan
+                program = compile_job(job, cell, warnings=warnings)
+        elif not isinstance(job, BoardJob):
+            from compiler.plan import build_plan  # a program given: plan its job for them
 
-            warnings = build_plan(job, cell).warnings
+            warnings += build_plan(job, cell).warnings
         sim.place({a: program.q[a][0] for a in program.arms})
         duration = float(program.t[-1])
         if progress is not None:
@@ -217,6 +217,6 @@ def simulate(
             max_tension_N=sim.max_tension_N,
             video=written,
             tension=tension,
-            warnings=warnings,
+            warnings=tuple(warnings),
         )
     return run
